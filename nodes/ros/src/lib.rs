@@ -1,0 +1,1 @@
+//! Node runtime (placeholder: filled by the runtime work).

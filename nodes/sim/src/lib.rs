@@ -1,0 +1,1 @@
+//! Headless simulator core (see issue "Headless simulator").
