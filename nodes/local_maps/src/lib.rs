@@ -1,0 +1,1 @@
+//! Local costmap, distance field, and the weight policy's two 50x50 observation maps.

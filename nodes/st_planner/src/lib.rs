@@ -1,0 +1,1 @@
+//! Spatial-temporal trajectory optimiser (MINCO quintic pieces, L-BFGS) and replanning logic.

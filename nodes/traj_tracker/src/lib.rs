@@ -1,0 +1,1 @@
+//! Trajectory-tracking MPC (clarabel) for the car-like robot and the safety stop.
