@@ -6,6 +6,7 @@
 //! happens once, at the edge, in `swan-ros`.
 
 pub mod geometry;
+pub mod grid;
 pub mod params;
 pub mod people;
 pub mod ros_args;
@@ -16,6 +17,7 @@ pub mod weights;
 
 pub use geometry::{Footprint, Pose2, wrap_angle};
 pub use glam::DVec2;
+pub use grid::{DistanceField, GridMap};
 pub use people::Person;
 pub use scan::Scan;
 pub use time::Time;
