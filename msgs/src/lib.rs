@@ -1,4 +1,35 @@
-//! Serde mirrors of every ROS 2 message the stack uses (placeholder: filled by the msgs work).
+//! Serde mirrors of every ROS 2 message Swan uses, standard ones and `swan_msgs`, each with
+//! its ROS type name and full `ros2msg` definition text, and CDR encode/decode with the
+//! encapsulation header.
+//!
+//! One module per ROS package (`std_msgs::Header`, `sensor_msgs::LaserScan`, ...). Field
+//! names and order are the ROS ones: serde's field order is the CDR order. The crate is
+//! middleware-free; `swan-ros` wraps these types for DDS and converts them to domain types.
+
+pub mod builtin_interfaces;
+mod cdr;
+pub mod defs;
+mod fixed_array;
+pub mod geometry_msgs;
+pub mod nav_msgs;
+pub mod people_msgs;
+pub mod rosgraph_msgs;
+pub mod sensor_msgs;
+pub mod std_msgs;
+pub mod swan_msgs;
+pub mod tf2_msgs;
+pub mod visualization_msgs;
+
+#[cfg(test)]
+mod roundtrip_tests;
+#[cfg(test)]
+mod test_support;
+
+pub use cdr::{
+    CDR_LE_HEADER, CdrError, MAX_TRAILING_PADDING, decode, decode_prefix, encode, encode_into,
+    try_encode,
+};
+pub use defs::DefinitionError;
 
 use serde::{Serialize, de::DeserializeOwned};
 
@@ -10,10 +41,42 @@ pub trait RosMessage:
     const PACKAGE: &'static str;
     /// Type name inside the package, e.g. `LaserScan`.
     const NAME: &'static str;
-    /// The full `ros2msg` definition text, as written in an MCAP schema.
-    fn definition() -> String;
+
+    /// The full `ros2msg` definition text, as written in an MCAP schema: the type's own
+    /// normalised `.msg` text, then each nested type once after a line of 80 `=` and
+    /// `MSG: pkg/Type`.
+    fn definition() -> String {
+        match Self::try_definition() {
+            Ok(text) => text,
+            // Unreachable for the crate's types: every one is in the table, which the tests
+            // check; a panic here is a build-time bug, never input-dependent.
+            Err(e) => panic!("definition of {}: {e}", Self::type_name()),
+        }
+    }
+
+    /// [`RosMessage::definition`], with a missing table entry as an error.
+    fn try_definition() -> Result<String, DefinitionError> {
+        defs::full_definition(&format!("{}/{}", Self::PACKAGE, Self::NAME))
+    }
+
     /// `pkg/msg/Name`.
     fn type_name() -> String {
         format!("{}/msg/{}", Self::PACKAGE, Self::NAME)
     }
+
+    /// The DDS type name ROS 2 registers, e.g. `sensor_msgs::msg::dds_::LaserScan_`.
+    fn dds_type_name() -> String {
+        format!("{}::msg::dds_::{}_", Self::PACKAGE, Self::NAME)
+    }
 }
+
+/// Implements [`RosMessage`] for a mirror type.
+macro_rules! ros_message {
+    ($ty:ty, $package:literal, $name:literal) => {
+        impl $crate::RosMessage for $ty {
+            const PACKAGE: &'static str = $package;
+            const NAME: &'static str = $name;
+        }
+    };
+}
+pub(crate) use ros_message;

@@ -1,0 +1,183 @@
+//! `swan_msgs`: Swan's own messages. `msg/*.msg` is the source of truth; these mirror it
+//! field for field (the definition texts are read from those files, and the tests check
+//! both encoders agree on every field).
+
+use serde::{Deserialize, Serialize};
+
+use crate::builtin_interfaces::Time;
+use crate::std_msgs::Header;
+
+/// `swan_msgs/PlannerWeights`: the five objective weights (paper eq. 6), dimensionless.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(test, derive(proptest_derive::Arbitrary))]
+pub struct PlannerWeights {
+    /// Stamp: when the observation the weights answer was taken.
+    pub header: Header,
+    /// `w_T`, on the total duration.
+    pub w_time: f64,
+    /// `w_f`, on velocity/acceleration limit violations.
+    pub w_feasibility: f64,
+    /// `w_yawrate`, on yaw-rate limit violations.
+    pub w_yaw_rate: f64,
+    /// `w_s`, on static-obstacle clearance.
+    pub w_static: f64,
+    /// `w_h`, on pedestrian clearance.
+    pub w_dynamic: f64,
+    /// One of [`Self::POLICY`], [`Self::FALLBACK`], [`Self::FIXED`]; kept as the raw byte so
+    /// an unknown value from a newer peer still decodes (see [`Self::source_kind`]).
+    pub source: u8,
+    /// Why this source, e.g. `policy stale for 2.5 s`; empty for the policy.
+    pub reason: String,
+}
+
+/// The `source` values of [`PlannerWeights`] as an enum.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum WeightSource {
+    Policy,
+    Fallback,
+    Fixed,
+}
+
+impl PlannerWeights {
+    pub const POLICY: u8 = 0;
+    pub const FALLBACK: u8 = 1;
+    pub const FIXED: u8 = 2;
+
+    /// `source` as an enum; `None` for a value this version does not know.
+    pub fn source_kind(&self) -> Option<WeightSource> {
+        match self.source {
+            Self::POLICY => Some(WeightSource::Policy),
+            Self::FALLBACK => Some(WeightSource::Fallback),
+            Self::FIXED => Some(WeightSource::Fixed),
+            _ => None,
+        }
+    }
+}
+
+impl From<WeightSource> for u8 {
+    fn from(source: WeightSource) -> u8 {
+        match source {
+            WeightSource::Policy => PlannerWeights::POLICY,
+            WeightSource::Fallback => PlannerWeights::FALLBACK,
+            WeightSource::Fixed => PlannerWeights::FIXED,
+        }
+    }
+}
+
+/// Number of coefficients of a [`PolyPiece`]: two rows (x, y) of six ascending powers.
+pub const POLY_COEFFICIENTS: usize = 12;
+
+/// `swan_msgs/PolyPiece`: one quintic piece, `x(t) = sum c[k] t^k`, `y(t) = sum c[6+k] t^k`
+/// for local time `t` in `[0, duration]` s; coefficient `k` has unit m/s^k.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(test, derive(proptest_derive::Arbitrary))]
+pub struct PolyPiece {
+    /// Length of the piece, s.
+    pub duration: f64,
+    /// x row then y row, ascending powers of t.
+    #[serde(with = "crate::fixed_array")]
+    pub coefficients: [f64; POLY_COEFFICIENTS],
+}
+
+impl PolyPiece {
+    /// The x row (`c[0..6]`) and y row (`c[6..12]`).
+    pub fn rows(&self) -> (&[f64], &[f64]) {
+        self.coefficients.split_at(POLY_COEFFICIENTS / 2)
+    }
+}
+
+/// `swan_msgs/PolyTrajectory`: consecutive pieces, piece `i` starting at `start_time` plus
+/// the durations of pieces before it; positions in `header.frame_id`, m.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(test, derive(proptest_derive::Arbitrary))]
+pub struct PolyTrajectory {
+    /// Stamp: when the plan was made; frame of the positions.
+    pub header: Header,
+    /// ROS time at which piece 0's local time is 0.
+    pub start_time: Time,
+    /// In time order; empty means "no plan: stop".
+    #[cfg_attr(
+        test,
+        proptest(
+            strategy = "crate::test_support::small_vec(proptest::arbitrary::any::<PolyPiece>())"
+        )
+    )]
+    pub pieces: Vec<PolyPiece>,
+}
+
+/// `swan_msgs/PlannerStatus`: outcome of one planning cycle.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(test, derive(proptest_derive::Arbitrary))]
+pub struct PlannerStatus {
+    /// Stamp: when the cycle started.
+    pub header: Header,
+    /// True if a trajectory was found and published.
+    pub success: bool,
+    /// One of the `*` reason constants ([`Self::NEW_WEIGHTS`], ...).
+    pub replan_reason: u8,
+    /// Human-readable detail, e.g. the failure cause.
+    pub message: String,
+    /// Optimiser iterations used.
+    pub iterations: u32,
+    /// Optimiser wall time, s (diagnostic).
+    pub solve_time_s: f64,
+    /// `J_u`, integral of squared jerk, unweighted.
+    pub j_control: f64,
+    /// `T`, total duration, s, unweighted.
+    pub j_time: f64,
+    /// `J_f`, velocity/acceleration penalty, unweighted.
+    pub j_feasibility: f64,
+    /// `J_yawrate`, yaw-rate penalty, unweighted.
+    pub j_yaw_rate: f64,
+    /// `J_s`, static-obstacle penalty, unweighted.
+    pub j_static: f64,
+    /// `J_h`, pedestrian penalty, unweighted.
+    pub j_dynamic: f64,
+    /// The weighted objective the optimiser minimised.
+    pub total: f64,
+}
+
+impl PlannerStatus {
+    pub const NEW_WEIGHTS: u8 = 0;
+    pub const PREDICTED_COLLISION: u8 = 1;
+    pub const NEW_GOAL: u8 = 2;
+    pub const TRACKING_ERROR: u8 = 3;
+    pub const PERIODIC: u8 = 4;
+    pub const PLAN_EXHAUSTED: u8 = 5;
+}
+
+/// `swan_msgs/EpisodeEvent`: an event of a simulated episode on `/sim/events`.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(test, derive(proptest_derive::Arbitrary))]
+pub struct EpisodeEvent {
+    /// Stamp: simulation time of the event.
+    pub header: Header,
+    /// Episode number, from 0 per simulator run.
+    pub episode: u32,
+    /// One of [`Self::START`], [`Self::GOAL_REACHED`], [`Self::COLLISION`],
+    /// [`Self::TIMEOUT`], [`Self::END`].
+    pub kind: u8,
+    /// Meaning depends on `kind` (see `msg/EpisodeEvent.msg`).
+    pub value: f64,
+    /// Free text.
+    pub detail: String,
+}
+
+impl EpisodeEvent {
+    /// value: start-to-goal distance, m.
+    pub const START: u8 = 0;
+    /// value: time since START, s.
+    pub const GOAL_REACHED: u8 = 1;
+    /// value: robot speed at contact, m/s.
+    pub const COLLISION: u8 = 2;
+    /// value: the time limit, s.
+    pub const TIMEOUT: u8 = 3;
+    /// value: episode time, s.
+    pub const END: u8 = 4;
+}
+
+crate::ros_message!(PlannerWeights, "swan_msgs", "PlannerWeights");
+crate::ros_message!(PolyPiece, "swan_msgs", "PolyPiece");
+crate::ros_message!(PolyTrajectory, "swan_msgs", "PolyTrajectory");
+crate::ros_message!(PlannerStatus, "swan_msgs", "PlannerStatus");
+crate::ros_message!(EpisodeEvent, "swan_msgs", "EpisodeEvent");

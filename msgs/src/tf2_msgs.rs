@@ -1,0 +1,20 @@
+//! `tf2_msgs`: the message of `/tf` and `/tf_static`.
+
+use serde::{Deserialize, Serialize};
+
+use crate::geometry_msgs::TransformStamped;
+
+/// `tf2_msgs/TFMessage`.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(test, derive(proptest_derive::Arbitrary))]
+pub struct TFMessage {
+    #[cfg_attr(
+        test,
+        proptest(
+            strategy = "crate::test_support::small_vec(proptest::arbitrary::any::<TransformStamped>())"
+        )
+    )]
+    pub transforms: Vec<TransformStamped>,
+}
+
+crate::ros_message!(TFMessage, "tf2_msgs", "TFMessage");
