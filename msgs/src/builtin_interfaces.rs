@@ -21,7 +21,7 @@ fn split_nanos(nanos: i64) -> (i32, u32) {
 #[derive(
     Debug, Clone, Copy, Default, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize,
 )]
-#[cfg_attr(test, derive(proptest_derive::Arbitrary))]
+#[cfg_attr(feature = "proptest", derive(proptest_derive::Arbitrary))]
 pub struct Time {
     /// Seconds since the clock's epoch, s.
     pub sec: i32,
@@ -51,7 +51,7 @@ impl Time {
 #[derive(
     Debug, Clone, Copy, Default, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize,
 )]
-#[cfg_attr(test, derive(proptest_derive::Arbitrary))]
+#[cfg_attr(feature = "proptest", derive(proptest_derive::Arbitrary))]
 pub struct Duration {
     /// Whole seconds, s (negative for negative durations).
     pub sec: i32,

@@ -3,8 +3,9 @@
 //! first use, after a line of 80 `=` and `MSG: pkg/Type`), as rosbag2 and `rosbags` write it.
 //!
 //! Standard messages are stored in the normalised form (constants first as `type NAME=value`,
-//! then `type name` fields, no comments or defaults); swan_msgs are read from `msg/*.msg`, the
-//! package's source of truth, and normalised the same way, so nothing is typed twice.
+//! then `type name` fields, no comments or defaults); swan_msgs (`msg/*.msg`, the
+//! package's source of truth) and the vendored people_msgs are read from their `.msg` files
+//! and normalised the same way, so nothing is typed twice.
 
 use std::collections::HashSet;
 
@@ -128,15 +129,14 @@ const TABLE: &[(&str, &str)] = &[
         "geometry_msgs/TransformStamped[] transforms\n",
     ),
     ("rosgraph_msgs/Clock", "builtin_interfaces/Time clock\n"),
-    // The wg-perception people_msgs (ROS 2 port): positions and velocities in header's frame.
+    // The wg-perception people_msgs (ROS 2 port), vendored as .msg files.
     (
         "people_msgs/Person",
-        "string name\ngeometry_msgs/Point position\ngeometry_msgs/Point velocity\n\
-         float64 reliability\nstring[] tagnames\nstring[] tags\n",
+        include_str!("../vendor/people_msgs/msg/Person.msg"),
     ),
     (
         "people_msgs/People",
-        "std_msgs/Header header\npeople_msgs/Person[] people\n",
+        include_str!("../vendor/people_msgs/msg/People.msg"),
     ),
     ("visualization_msgs/UVCoordinate", "float32 u\nfloat32 v\n"),
     (

@@ -9,7 +9,7 @@ pub const COVARIANCE_LEN: usize = 36;
 
 /// `geometry_msgs/Point`, m.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
-#[cfg_attr(test, derive(proptest_derive::Arbitrary))]
+#[cfg_attr(feature = "proptest", derive(proptest_derive::Arbitrary))]
 pub struct Point {
     pub x: f64,
     pub y: f64,
@@ -18,7 +18,7 @@ pub struct Point {
 
 /// `geometry_msgs/Point32`, m (single precision, as in polygons).
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
-#[cfg_attr(test, derive(proptest_derive::Arbitrary))]
+#[cfg_attr(feature = "proptest", derive(proptest_derive::Arbitrary))]
 pub struct Point32 {
     pub x: f32,
     pub y: f32,
@@ -27,7 +27,7 @@ pub struct Point32 {
 
 /// `geometry_msgs/Vector3`: a free vector (units by use: m, m/s, rad/s, ...).
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
-#[cfg_attr(test, derive(proptest_derive::Arbitrary))]
+#[cfg_attr(feature = "proptest", derive(proptest_derive::Arbitrary))]
 pub struct Vector3 {
     pub x: f64,
     pub y: f64,
@@ -36,7 +36,7 @@ pub struct Vector3 {
 
 /// `geometry_msgs/Quaternion`, `(x, y, z, w)`; the default is the identity rotation.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[cfg_attr(test, derive(proptest_derive::Arbitrary))]
+#[cfg_attr(feature = "proptest", derive(proptest_derive::Arbitrary))]
 pub struct Quaternion {
     pub x: f64,
     pub y: f64,
@@ -80,7 +80,7 @@ impl Quaternion {
 
 /// `geometry_msgs/Pose`.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
-#[cfg_attr(test, derive(proptest_derive::Arbitrary))]
+#[cfg_attr(feature = "proptest", derive(proptest_derive::Arbitrary))]
 pub struct Pose {
     pub position: Point,
     pub orientation: Quaternion,
@@ -88,7 +88,7 @@ pub struct Pose {
 
 /// `geometry_msgs/PoseStamped`.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
-#[cfg_attr(test, derive(proptest_derive::Arbitrary))]
+#[cfg_attr(feature = "proptest", derive(proptest_derive::Arbitrary))]
 pub struct PoseStamped {
     pub header: Header,
     pub pose: Pose,
@@ -96,7 +96,7 @@ pub struct PoseStamped {
 
 /// `geometry_msgs/PoseWithCovariance`.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[cfg_attr(test, derive(proptest_derive::Arbitrary))]
+#[cfg_attr(feature = "proptest", derive(proptest_derive::Arbitrary))]
 pub struct PoseWithCovariance {
     pub pose: Pose,
     /// Row-major 6x6 covariance of (x, y, z, rot x, rot y, rot z), m^2 / rad^2.
@@ -115,7 +115,7 @@ impl Default for PoseWithCovariance {
 
 /// `geometry_msgs/Twist`: linear m/s, angular rad/s.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
-#[cfg_attr(test, derive(proptest_derive::Arbitrary))]
+#[cfg_attr(feature = "proptest", derive(proptest_derive::Arbitrary))]
 pub struct Twist {
     pub linear: Vector3,
     pub angular: Vector3,
@@ -123,7 +123,7 @@ pub struct Twist {
 
 /// `geometry_msgs/TwistStamped`.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
-#[cfg_attr(test, derive(proptest_derive::Arbitrary))]
+#[cfg_attr(feature = "proptest", derive(proptest_derive::Arbitrary))]
 pub struct TwistStamped {
     pub header: Header,
     pub twist: Twist,
@@ -131,7 +131,7 @@ pub struct TwistStamped {
 
 /// `geometry_msgs/TwistWithCovariance`.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[cfg_attr(test, derive(proptest_derive::Arbitrary))]
+#[cfg_attr(feature = "proptest", derive(proptest_derive::Arbitrary))]
 pub struct TwistWithCovariance {
     pub twist: Twist,
     /// Row-major 6x6 covariance of (vx, vy, vz, wx, wy, wz), (m/s)^2 / (rad/s)^2.
@@ -150,7 +150,7 @@ impl Default for TwistWithCovariance {
 
 /// `geometry_msgs/Transform`: translation m, rotation as a unit quaternion.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
-#[cfg_attr(test, derive(proptest_derive::Arbitrary))]
+#[cfg_attr(feature = "proptest", derive(proptest_derive::Arbitrary))]
 pub struct Transform {
     pub translation: Vector3,
     pub rotation: Quaternion,
@@ -158,7 +158,7 @@ pub struct Transform {
 
 /// `geometry_msgs/TransformStamped`: the pose of `child_frame_id` in `header.frame_id`.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
-#[cfg_attr(test, derive(proptest_derive::Arbitrary))]
+#[cfg_attr(feature = "proptest", derive(proptest_derive::Arbitrary))]
 pub struct TransformStamped {
     pub header: Header,
     pub child_frame_id: String,
@@ -167,20 +167,18 @@ pub struct TransformStamped {
 
 /// `geometry_msgs/Polygon`: vertices in order, implicitly closed.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
-#[cfg_attr(test, derive(proptest_derive::Arbitrary))]
+#[cfg_attr(feature = "proptest", derive(proptest_derive::Arbitrary))]
 pub struct Polygon {
     #[cfg_attr(
         test,
-        proptest(
-            strategy = "crate::test_support::small_vec(proptest::arbitrary::any::<Point32>())"
-        )
+        proptest(strategy = "crate::arbitrary::small_vec(proptest::arbitrary::any::<Point32>())")
     )]
     pub points: Vec<Point32>,
 }
 
 /// `geometry_msgs/PolygonStamped`.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
-#[cfg_attr(test, derive(proptest_derive::Arbitrary))]
+#[cfg_attr(feature = "proptest", derive(proptest_derive::Arbitrary))]
 pub struct PolygonStamped {
     pub header: Header,
     pub polygon: Polygon,
@@ -188,7 +186,7 @@ pub struct PolygonStamped {
 
 /// `geometry_msgs/Accel`: linear m/s^2, angular rad/s^2.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
-#[cfg_attr(test, derive(proptest_derive::Arbitrary))]
+#[cfg_attr(feature = "proptest", derive(proptest_derive::Arbitrary))]
 pub struct Accel {
     pub linear: Vector3,
     pub angular: Vector3,

@@ -20,10 +20,10 @@ pub mod swan_msgs;
 pub mod tf2_msgs;
 pub mod visualization_msgs;
 
-#[cfg(test)]
+#[cfg(feature = "proptest")]
+pub mod arbitrary;
+#[cfg(all(test, feature = "proptest"))]
 mod roundtrip_tests;
-#[cfg(test)]
-mod test_support;
 
 pub use cdr::{
     CDR_LE_HEADER, CdrError, MAX_TRAILING_PADDING, decode, decode_prefix, encode, encode_into,
@@ -80,3 +80,61 @@ macro_rules! ros_message {
     };
 }
 pub(crate) use ros_message;
+
+/// Calls `$callback! { path::Type, ... }` with every message type this crate mirrors, so code
+/// that must handle each one (schema registries, the tests) cannot miss one.
+#[macro_export]
+macro_rules! for_all_messages {
+    ($callback:ident) => {
+        $callback! {
+            $crate::builtin_interfaces::Time,
+            $crate::builtin_interfaces::Duration,
+            $crate::std_msgs::Header,
+            $crate::std_msgs::ColorRGBA,
+            $crate::sensor_msgs::LaserScan,
+            $crate::sensor_msgs::CompressedImage,
+            $crate::geometry_msgs::Point,
+            $crate::geometry_msgs::Point32,
+            $crate::geometry_msgs::Vector3,
+            $crate::geometry_msgs::Quaternion,
+            $crate::geometry_msgs::Pose,
+            $crate::geometry_msgs::PoseStamped,
+            $crate::geometry_msgs::PoseWithCovariance,
+            $crate::geometry_msgs::Twist,
+            $crate::geometry_msgs::TwistStamped,
+            $crate::geometry_msgs::TwistWithCovariance,
+            $crate::geometry_msgs::Transform,
+            $crate::geometry_msgs::TransformStamped,
+            $crate::geometry_msgs::Polygon,
+            $crate::geometry_msgs::PolygonStamped,
+            $crate::geometry_msgs::Accel,
+            $crate::nav_msgs::Odometry,
+            $crate::nav_msgs::Path,
+            $crate::nav_msgs::MapMetaData,
+            $crate::nav_msgs::OccupancyGrid,
+            $crate::tf2_msgs::TFMessage,
+            $crate::rosgraph_msgs::Clock,
+            $crate::people_msgs::Person,
+            $crate::people_msgs::People,
+            $crate::visualization_msgs::UVCoordinate,
+            $crate::visualization_msgs::MeshFile,
+            $crate::visualization_msgs::Marker,
+            $crate::visualization_msgs::MarkerArray,
+            $crate::swan_msgs::PlannerWeights,
+            $crate::swan_msgs::PolyPiece,
+            $crate::swan_msgs::PolyTrajectory,
+            $crate::swan_msgs::PlannerStatus,
+            $crate::swan_msgs::EpisodeEvent,
+        }
+    };
+}
+
+macro_rules! type_names {
+    ($($ty:ty),* $(,)?) => {
+        /// `pkg/msg/Type` of every mirrored message, in [`for_all_messages!`] order.
+        pub fn all_type_names() -> Vec<String> {
+            vec![$(<$ty as RosMessage>::type_name()),*]
+        }
+    };
+}
+for_all_messages!(type_names);

@@ -8,7 +8,7 @@ use crate::std_msgs::Header;
 
 /// `nav_msgs/Odometry`: pose in `header.frame_id`, twist in `child_frame_id`.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
-#[cfg_attr(test, derive(proptest_derive::Arbitrary))]
+#[cfg_attr(feature = "proptest", derive(proptest_derive::Arbitrary))]
 pub struct Odometry {
     pub header: Header,
     pub child_frame_id: String,
@@ -18,13 +18,13 @@ pub struct Odometry {
 
 /// `nav_msgs/Path`.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
-#[cfg_attr(test, derive(proptest_derive::Arbitrary))]
+#[cfg_attr(feature = "proptest", derive(proptest_derive::Arbitrary))]
 pub struct Path {
     pub header: Header,
     #[cfg_attr(
         test,
         proptest(
-            strategy = "crate::test_support::small_vec(proptest::arbitrary::any::<PoseStamped>())"
+            strategy = "crate::arbitrary::small_vec(proptest::arbitrary::any::<PoseStamped>())"
         )
     )]
     pub poses: Vec<PoseStamped>,
@@ -32,7 +32,7 @@ pub struct Path {
 
 /// `nav_msgs/MapMetaData`.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
-#[cfg_attr(test, derive(proptest_derive::Arbitrary))]
+#[cfg_attr(feature = "proptest", derive(proptest_derive::Arbitrary))]
 pub struct MapMetaData {
     /// When the map was loaded.
     pub map_load_time: Time,
@@ -48,7 +48,7 @@ pub struct MapMetaData {
 
 /// `nav_msgs/OccupancyGrid`: row-major cells, (0, 0) at `info.origin`.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
-#[cfg_attr(test, derive(proptest_derive::Arbitrary))]
+#[cfg_attr(feature = "proptest", derive(proptest_derive::Arbitrary))]
 pub struct OccupancyGrid {
     pub header: Header,
     pub info: MapMetaData,
@@ -56,7 +56,7 @@ pub struct OccupancyGrid {
     /// when well formed (not enforced by the wire, so check before indexing).
     #[cfg_attr(
         test,
-        proptest(strategy = "crate::test_support::small_vec(proptest::num::i8::ANY)")
+        proptest(strategy = "crate::arbitrary::small_vec(proptest::num::i8::ANY)")
     )]
     pub data: Vec<i8>,
 }

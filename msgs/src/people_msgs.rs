@@ -7,7 +7,7 @@ use crate::std_msgs::Header;
 
 /// `people_msgs/Person`: one tracked person, in the enclosing [`People`]'s frame.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
-#[cfg_attr(test, derive(proptest_derive::Arbitrary))]
+#[cfg_attr(feature = "proptest", derive(proptest_derive::Arbitrary))]
 pub struct Person {
     /// Track identifier.
     pub name: String,
@@ -20,31 +20,25 @@ pub struct Person {
     /// Keys of free-form tags, parallel to `tags`.
     #[cfg_attr(
         test,
-        proptest(
-            strategy = "crate::test_support::small_vec(proptest::arbitrary::any::<String>())"
-        )
+        proptest(strategy = "crate::arbitrary::small_vec(proptest::arbitrary::any::<String>())")
     )]
     pub tagnames: Vec<String>,
     /// Values of the tags named in `tagnames`.
     #[cfg_attr(
         test,
-        proptest(
-            strategy = "crate::test_support::small_vec(proptest::arbitrary::any::<String>())"
-        )
+        proptest(strategy = "crate::arbitrary::small_vec(proptest::arbitrary::any::<String>())")
     )]
     pub tags: Vec<String>,
 }
 
 /// `people_msgs/People`.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
-#[cfg_attr(test, derive(proptest_derive::Arbitrary))]
+#[cfg_attr(feature = "proptest", derive(proptest_derive::Arbitrary))]
 pub struct People {
     pub header: Header,
     #[cfg_attr(
         test,
-        proptest(
-            strategy = "crate::test_support::small_vec(proptest::arbitrary::any::<Person>())"
-        )
+        proptest(strategy = "crate::arbitrary::small_vec(proptest::arbitrary::any::<Person>())")
     )]
     pub people: Vec<Person>,
 }

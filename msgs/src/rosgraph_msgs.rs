@@ -6,7 +6,7 @@ use crate::builtin_interfaces::Time;
 
 /// `rosgraph_msgs/Clock`: the current ROS time when `use_sim_time` is true.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
-#[cfg_attr(test, derive(proptest_derive::Arbitrary))]
+#[cfg_attr(feature = "proptest", derive(proptest_derive::Arbitrary))]
 pub struct Clock {
     pub clock: Time,
 }

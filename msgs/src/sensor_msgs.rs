@@ -7,7 +7,7 @@ use crate::std_msgs::Header;
 /// `sensor_msgs/LaserScan`: one sweep of a planar lidar, angles counter-clockwise about the
 /// frame's z axis with 0 along x.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
-#[cfg_attr(test, derive(proptest_derive::Arbitrary))]
+#[cfg_attr(feature = "proptest", derive(proptest_derive::Arbitrary))]
 pub struct LaserScan {
     /// Stamp: time of the first beam; frame: the lidar's.
     pub header: Header,
@@ -28,20 +28,20 @@ pub struct LaserScan {
     /// Ranges, m; values outside `[range_min, range_max]` (or inf/NaN) are not returns.
     #[cfg_attr(
         test,
-        proptest(strategy = "crate::test_support::small_vec(proptest::num::f32::ANY)")
+        proptest(strategy = "crate::arbitrary::small_vec(proptest::num::f32::ANY)")
     )]
     pub ranges: Vec<f32>,
     /// Intensities, device units; empty if the device gives none.
     #[cfg_attr(
         test,
-        proptest(strategy = "crate::test_support::small_vec(proptest::num::f32::ANY)")
+        proptest(strategy = "crate::arbitrary::small_vec(proptest::num::f32::ANY)")
     )]
     pub intensities: Vec<f32>,
 }
 
 /// `sensor_msgs/CompressedImage`.
 #[derive(Debug, Clone, Default, PartialEq, Eq, Serialize, Deserialize)]
-#[cfg_attr(test, derive(proptest_derive::Arbitrary))]
+#[cfg_attr(feature = "proptest", derive(proptest_derive::Arbitrary))]
 pub struct CompressedImage {
     pub header: Header,
     /// `jpeg`, `png`, ...
@@ -49,7 +49,7 @@ pub struct CompressedImage {
     /// The compressed image bytes.
     #[cfg_attr(
         test,
-        proptest(strategy = "crate::test_support::small_vec(proptest::num::u8::ANY)")
+        proptest(strategy = "crate::arbitrary::small_vec(proptest::num::u8::ANY)")
     )]
     pub data: Vec<u8>,
 }

@@ -6,7 +6,7 @@ use crate::builtin_interfaces::Time;
 
 /// `std_msgs/Header`: when the data was acquired and in which frame.
 #[derive(Debug, Clone, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
-#[cfg_attr(test, derive(proptest_derive::Arbitrary))]
+#[cfg_attr(feature = "proptest", derive(proptest_derive::Arbitrary))]
 pub struct Header {
     /// Acquisition time of the data.
     pub stamp: Time,
@@ -25,7 +25,7 @@ impl Header {
 
 /// `std_msgs/ColorRGBA`: components in `[0, 1]`.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
-#[cfg_attr(test, derive(proptest_derive::Arbitrary))]
+#[cfg_attr(feature = "proptest", derive(proptest_derive::Arbitrary))]
 pub struct ColorRGBA {
     pub r: f32,
     pub g: f32,

@@ -9,7 +9,7 @@ use crate::std_msgs::Header;
 
 /// `swan_msgs/PlannerWeights`: the five objective weights (paper eq. 6), dimensionless.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
-#[cfg_attr(test, derive(proptest_derive::Arbitrary))]
+#[cfg_attr(feature = "proptest", derive(proptest_derive::Arbitrary))]
 pub struct PlannerWeights {
     /// Stamp: when the observation the weights answer was taken.
     pub header: Header,
@@ -70,7 +70,7 @@ pub const POLY_COEFFICIENTS: usize = 12;
 /// `swan_msgs/PolyPiece`: one quintic piece, `x(t) = sum c[k] t^k`, `y(t) = sum c[6+k] t^k`
 /// for local time `t` in `[0, duration]` s; coefficient `k` has unit m/s^k.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
-#[cfg_attr(test, derive(proptest_derive::Arbitrary))]
+#[cfg_attr(feature = "proptest", derive(proptest_derive::Arbitrary))]
 pub struct PolyPiece {
     /// Length of the piece, s.
     pub duration: f64,
@@ -89,7 +89,7 @@ impl PolyPiece {
 /// `swan_msgs/PolyTrajectory`: consecutive pieces, piece `i` starting at `start_time` plus
 /// the durations of pieces before it; positions in `header.frame_id`, m.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
-#[cfg_attr(test, derive(proptest_derive::Arbitrary))]
+#[cfg_attr(feature = "proptest", derive(proptest_derive::Arbitrary))]
 pub struct PolyTrajectory {
     /// Stamp: when the plan was made; frame of the positions.
     pub header: Header,
@@ -99,7 +99,7 @@ pub struct PolyTrajectory {
     #[cfg_attr(
         test,
         proptest(
-            strategy = "crate::test_support::small_vec(proptest::arbitrary::any::<PolyPiece>())"
+            strategy = "crate::arbitrary::small_vec(proptest::arbitrary::any::<PolyPiece>())"
         )
     )]
     pub pieces: Vec<PolyPiece>,
@@ -107,7 +107,7 @@ pub struct PolyTrajectory {
 
 /// `swan_msgs/PlannerStatus`: outcome of one planning cycle.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
-#[cfg_attr(test, derive(proptest_derive::Arbitrary))]
+#[cfg_attr(feature = "proptest", derive(proptest_derive::Arbitrary))]
 pub struct PlannerStatus {
     /// Stamp: when the cycle started.
     pub header: Header,
@@ -148,7 +148,7 @@ impl PlannerStatus {
 
 /// `swan_msgs/EpisodeEvent`: an event of a simulated episode on `/sim/events`.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
-#[cfg_attr(test, derive(proptest_derive::Arbitrary))]
+#[cfg_attr(feature = "proptest", derive(proptest_derive::Arbitrary))]
 pub struct EpisodeEvent {
     /// Stamp: simulation time of the event.
     pub header: Header,
@@ -181,3 +181,111 @@ crate::ros_message!(PolyPiece, "swan_msgs", "PolyPiece");
 crate::ros_message!(PolyTrajectory, "swan_msgs", "PolyTrajectory");
 crate::ros_message!(PlannerStatus, "swan_msgs", "PlannerStatus");
 crate::ros_message!(EpisodeEvent, "swan_msgs", "EpisodeEvent");
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::defs::own_text;
+
+    /// The constants declared in a type's `.msg` text, as `(NAME, value)`.
+    fn msg_constants(type_name: &str) -> Vec<(String, i64)> {
+        own_text(type_name)
+            .expect("in the table")
+            .lines()
+            .filter_map(|line| line.split_once(' ')?.1.split_once('='))
+            .map(|(name, value)| (name.to_string(), value.parse().expect("integer constant")))
+            .collect()
+    }
+
+    fn pairs(consts: &[(&str, i64)]) -> Vec<(String, i64)> {
+        consts.iter().map(|(n, v)| (n.to_string(), *v)).collect()
+    }
+
+    #[test]
+    fn rust_constants_are_the_msg_constants() {
+        assert_eq!(
+            msg_constants("swan_msgs/PlannerWeights"),
+            pairs(&[
+                ("POLICY", PlannerWeights::POLICY.into()),
+                ("FALLBACK", PlannerWeights::FALLBACK.into()),
+                ("FIXED", PlannerWeights::FIXED.into()),
+            ])
+        );
+        assert_eq!(
+            msg_constants("swan_msgs/PlannerStatus"),
+            pairs(&[
+                ("NEW_WEIGHTS", PlannerStatus::NEW_WEIGHTS.into()),
+                (
+                    "PREDICTED_COLLISION",
+                    PlannerStatus::PREDICTED_COLLISION.into()
+                ),
+                ("NEW_GOAL", PlannerStatus::NEW_GOAL.into()),
+                ("TRACKING_ERROR", PlannerStatus::TRACKING_ERROR.into()),
+                ("PERIODIC", PlannerStatus::PERIODIC.into()),
+                ("PLAN_EXHAUSTED", PlannerStatus::PLAN_EXHAUSTED.into()),
+            ])
+        );
+        assert_eq!(
+            msg_constants("swan_msgs/EpisodeEvent"),
+            pairs(&[
+                ("START", EpisodeEvent::START.into()),
+                ("GOAL_REACHED", EpisodeEvent::GOAL_REACHED.into()),
+                ("COLLISION", EpisodeEvent::COLLISION.into()),
+                ("TIMEOUT", EpisodeEvent::TIMEOUT.into()),
+                ("END", EpisodeEvent::END.into()),
+            ])
+        );
+        use crate::visualization_msgs::Marker as M;
+        assert_eq!(
+            msg_constants("visualization_msgs/Marker"),
+            pairs(&[
+                ("ARROW", M::ARROW.into()),
+                ("CUBE", M::CUBE.into()),
+                ("SPHERE", M::SPHERE.into()),
+                ("CYLINDER", M::CYLINDER.into()),
+                ("LINE_STRIP", M::LINE_STRIP.into()),
+                ("LINE_LIST", M::LINE_LIST.into()),
+                ("CUBE_LIST", M::CUBE_LIST.into()),
+                ("SPHERE_LIST", M::SPHERE_LIST.into()),
+                ("POINTS", M::POINTS.into()),
+                ("TEXT_VIEW_FACING", M::TEXT_VIEW_FACING.into()),
+                ("MESH_RESOURCE", M::MESH_RESOURCE.into()),
+                ("TRIANGLE_LIST", M::TRIANGLE_LIST.into()),
+                ("ARROW_STRIP", M::ARROW_STRIP.into()),
+                ("ADD", M::ADD.into()),
+                ("MODIFY", M::MODIFY.into()),
+                ("DELETE", M::DELETE.into()),
+                ("DELETEALL", M::DELETEALL.into()),
+            ])
+        );
+    }
+
+    #[test]
+    fn source_kind_knows_the_three_sources_and_keeps_unknown_bytes() {
+        for kind in [
+            WeightSource::Policy,
+            WeightSource::Fallback,
+            WeightSource::Fixed,
+        ] {
+            let msg = PlannerWeights {
+                source: kind.into(),
+                ..PlannerWeights::default()
+            };
+            assert_eq!(msg.source_kind(), Some(kind));
+        }
+        let msg = PlannerWeights {
+            source: 9,
+            ..PlannerWeights::default()
+        };
+        assert_eq!(msg.source_kind(), None);
+    }
+
+    #[test]
+    fn poly_piece_rows_split_x_then_y() {
+        let mut piece = PolyPiece::default();
+        piece.coefficients[0] = 1.0;
+        piece.coefficients[6] = 2.0;
+        let (x, y) = piece.rows();
+        assert_eq!((x.len(), y.len(), x[0], y[0]), (6, 6, 1.0, 2.0));
+    }
+}

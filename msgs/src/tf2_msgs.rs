@@ -6,12 +6,12 @@ use crate::geometry_msgs::TransformStamped;
 
 /// `tf2_msgs/TFMessage`.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
-#[cfg_attr(test, derive(proptest_derive::Arbitrary))]
+#[cfg_attr(feature = "proptest", derive(proptest_derive::Arbitrary))]
 pub struct TFMessage {
     #[cfg_attr(
         test,
         proptest(
-            strategy = "crate::test_support::small_vec(proptest::arbitrary::any::<TransformStamped>())"
+            strategy = "crate::arbitrary::small_vec(proptest::arbitrary::any::<TransformStamped>())"
         )
     )]
     pub transforms: Vec<TransformStamped>,

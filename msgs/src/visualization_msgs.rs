@@ -10,7 +10,7 @@ use crate::std_msgs::{ColorRGBA, Header};
 
 /// `visualization_msgs/UVCoordinate`: a texture coordinate in `[0, 1]^2`.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
-#[cfg_attr(test, derive(proptest_derive::Arbitrary))]
+#[cfg_attr(feature = "proptest", derive(proptest_derive::Arbitrary))]
 pub struct UVCoordinate {
     pub u: f32,
     pub v: f32,
@@ -18,21 +18,21 @@ pub struct UVCoordinate {
 
 /// `visualization_msgs/MeshFile`: a mesh sent inline.
 #[derive(Debug, Clone, Default, PartialEq, Eq, Serialize, Deserialize)]
-#[cfg_attr(test, derive(proptest_derive::Arbitrary))]
+#[cfg_attr(feature = "proptest", derive(proptest_derive::Arbitrary))]
 pub struct MeshFile {
     /// Name with an extension telling the format, e.g. `robot.dae`.
     pub filename: String,
     /// The file's bytes.
     #[cfg_attr(
         test,
-        proptest(strategy = "crate::test_support::small_vec(proptest::num::u8::ANY)")
+        proptest(strategy = "crate::arbitrary::small_vec(proptest::num::u8::ANY)")
     )]
     pub data: Vec<u8>,
 }
 
 /// `visualization_msgs/Marker`.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
-#[cfg_attr(test, derive(proptest_derive::Arbitrary))]
+#[cfg_attr(feature = "proptest", derive(proptest_derive::Arbitrary))]
 pub struct Marker {
     pub header: Header,
     /// Namespace; with `id`, identifies the marker for MODIFY/DELETE.
@@ -55,14 +55,14 @@ pub struct Marker {
     /// Vertices for the list and strip shapes, m.
     #[cfg_attr(
         test,
-        proptest(strategy = "crate::test_support::small_vec(proptest::arbitrary::any::<Point>())")
+        proptest(strategy = "crate::arbitrary::small_vec(proptest::arbitrary::any::<Point>())")
     )]
     pub points: Vec<Point>,
     /// Per-vertex colours (empty: `color` for all).
     #[cfg_attr(
         test,
         proptest(
-            strategy = "crate::test_support::small_vec(proptest::arbitrary::any::<ColorRGBA>())"
+            strategy = "crate::arbitrary::small_vec(proptest::arbitrary::any::<ColorRGBA>())"
         )
     )]
     pub colors: Vec<ColorRGBA>,
@@ -72,7 +72,7 @@ pub struct Marker {
     #[cfg_attr(
         test,
         proptest(
-            strategy = "crate::test_support::small_vec(proptest::arbitrary::any::<UVCoordinate>())"
+            strategy = "crate::arbitrary::small_vec(proptest::arbitrary::any::<UVCoordinate>())"
         )
     )]
     pub uv_coordinates: Vec<UVCoordinate>,
@@ -106,13 +106,11 @@ impl Marker {
 
 /// `visualization_msgs/MarkerArray`.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
-#[cfg_attr(test, derive(proptest_derive::Arbitrary))]
+#[cfg_attr(feature = "proptest", derive(proptest_derive::Arbitrary))]
 pub struct MarkerArray {
     #[cfg_attr(
         test,
-        proptest(
-            strategy = "crate::test_support::small_vec(proptest::arbitrary::any::<Marker>())"
-        )
+        proptest(strategy = "crate::arbitrary::small_vec(proptest::arbitrary::any::<Marker>())")
     )]
     pub markers: Vec<Marker>,
 }
