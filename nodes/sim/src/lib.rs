@@ -1,1 +1,5 @@
-//! Headless simulator core (see issue "Headless simulator").
+//! Headless simulator core (see issue "Headless simulator"): no middleware, no wall clock.
+//!
+//! - [`robot`]: car-like / diff-drive base with actuator lag and odometry.
+
+pub mod robot;
