@@ -1,0 +1,345 @@
+//! The planner's parameters: one struct, ROS 2 layout `st_planner: ros__parameters: {...}`.
+
+use serde::{Deserialize, Serialize};
+use swan_common::Footprint;
+use swan_common::params::{NodeParams, Violation, check_positive, check_range, check_range_int};
+
+/// Every tunable of the planner core. Thresholds default to the paper's (section IV).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct StPlannerParams {
+    /// Robot rectangle relative to `base_link` (the rear-axle centre, which is the flat output
+    /// the trajectory describes).
+    pub footprint: Footprint,
+    /// Distance between the axles, metres (sets the turning radius with `max_steer_rad`).
+    pub wheelbase_m: f64,
+    /// Largest front-wheel steering angle, radians.
+    pub max_steer_rad: f64,
+    /// Speed above which the feasibility cost starts, m/s (paper: 1.0; 0.6 on the real robot).
+    pub v_th_mps: f64,
+    /// Acceleration above which the feasibility cost starts, m/s^2.
+    pub a_th_mps2: f64,
+    /// Yaw rate above which the yaw-rate cost starts, rad/s.
+    pub yaw_rate_th_radps: f64,
+    /// Clearance to static obstacles below which `J_s` starts, metres.
+    pub d_static_th_m: f64,
+    /// Clearance between the footprint and a pedestrian below which `J_h` starts, metres.
+    pub d_dynamic_th_m: f64,
+    /// Base scales: the objective is `J_u + sum_k w_k * scale_k * J_k`, so weights of 1 give
+    /// the balanced planner. See the README for how they were chosen.
+    pub scales: CostScales,
+    /// Width of the cubic part of the smoothed L1 penalty, in the penalty's own unit.
+    pub smooth_l1_eps: f64,
+    /// Speed that regularises the flat-output yaw rate and curvature near standstill, m/s:
+    /// `yaw_rate = cross(v, a) / (|v|^2 + eps^2)`.
+    pub yaw_rate_speed_eps_mps: f64,
+    /// Below this speed the footprint's heading is frozen at its last value (no gradient
+    /// through the heading), m/s.
+    pub heading_speed_eps_mps: f64,
+    /// The start velocity is at least this along the robot's heading, m/s, so that the flat
+    /// output's heading at the start is the robot's yaw even from standstill.
+    pub min_start_speed_mps: f64,
+    /// Number of circles covering the footprint for the static-obstacle cost (0 = automatic:
+    /// about one per footprint width).
+    pub static_circles: i64,
+    /// Penalty samples per piece (trapezoidal quadrature).
+    pub samples_per_piece: i64,
+    /// Pieces of about this length along the initial path, metres.
+    pub piece_length_m: f64,
+    /// Most pieces in one trajectory.
+    pub max_pieces: i64,
+    /// Shortest piece duration the virtual-time map allows, seconds.
+    pub min_piece_duration_s: f64,
+    /// L-BFGS settings.
+    pub solver: SolverParams,
+    /// A* front end settings.
+    pub front_end: FrontEndParams,
+    /// Replanning and fallback settings.
+    pub replan: ReplanParams,
+}
+
+/// Base scale of each weighted cost term.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct CostScales {
+    /// Cost per second of total duration.
+    pub time_per_s: f64,
+    /// Cost per unit of the feasibility integral (speed^2, acceleration^2, curvature^2 excess, times s).
+    pub feasibility: f64,
+    /// Cost per unit of the yaw-rate integral ((rad/s)^2 excess times s).
+    pub yaw_rate: f64,
+    /// Cost per unit of the static-obstacle integral (metres of missing clearance times s).
+    pub static_obstacle: f64,
+    /// Cost per unit of the pedestrian integral (metres of missing clearance times s).
+    pub dynamic_obstacle: f64,
+}
+
+impl Default for CostScales {
+    fn default() -> Self {
+        Self {
+            time_per_s: 20.0,
+            feasibility: 10.0,
+            yaw_rate: 10.0,
+            static_obstacle: 100.0,
+            dynamic_obstacle: 100.0,
+        }
+    }
+}
+
+/// L-BFGS with a Lewis-Overton line search.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SolverParams {
+    /// Iteration cap per solve.
+    pub max_iterations: i64,
+    /// Pairs kept in the L-BFGS memory.
+    pub memory: i64,
+    /// Stop when the gradient's infinity norm is below this (relative to max(1, |x|_inf)).
+    pub gradient_tolerance: f64,
+    /// Stop when the objective's relative decrease over `past_iterations` is below this.
+    pub relative_decrease_tolerance: f64,
+    /// Iterations spanned by the relative-decrease test.
+    pub past_iterations: i64,
+    /// Trial steps per line search before it gives up.
+    pub max_line_search_steps: i64,
+    /// Armijo (sufficient decrease) constant of the weak Wolfe conditions.
+    pub armijo_c1: f64,
+    /// Curvature constant of the weak Wolfe conditions.
+    pub wolfe_c2: f64,
+}
+
+impl Default for SolverParams {
+    fn default() -> Self {
+        Self {
+            max_iterations: 200,
+            memory: 8,
+            gradient_tolerance: 1e-5,
+            relative_decrease_tolerance: 1e-5,
+            past_iterations: 3,
+            max_line_search_steps: 40,
+            armijo_c1: 1e-4,
+            wolfe_c2: 0.9,
+        }
+    }
+}
+
+/// A* on the local costmap.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct FrontEndParams {
+    /// Costmap values at or above this are obstacles (0 free .. 100 occupied).
+    pub occupied_threshold: i64,
+    /// Whether unknown cells (-1) may be crossed.
+    pub unknown_is_free: bool,
+    /// Node expansions before A* stops and returns the best partial path.
+    pub max_expansions: i64,
+    /// Extra clearance added to the robot's half width when inflating obstacles, metres.
+    pub inflation_margin_m: f64,
+}
+
+impl Default for FrontEndParams {
+    fn default() -> Self {
+        Self {
+            occupied_threshold: 65,
+            unknown_is_free: true,
+            max_expansions: 40_000,
+            inflation_margin_m: 0.05,
+        }
+    }
+}
+
+/// When to replan and what to do when planning fails.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ReplanParams {
+    /// Replan from the measured state when the robot is farther than this from the plan, metres.
+    pub tracking_error_m: f64,
+    /// Replan at least this often, seconds (0 disables periodic replanning).
+    pub period_s: f64,
+    /// Step of the collision check of a plan, seconds.
+    pub collision_check_dt_s: f64,
+    /// How far ahead a plan is checked against fresh perception, seconds.
+    pub collision_horizon_s: f64,
+    /// Clearance below which the footprint counts as colliding, metres.
+    pub collision_margin_m: f64,
+    /// The goal counts as reached within this distance, metres.
+    pub goal_tolerance_m: f64,
+    /// ... and below this speed, m/s.
+    pub goal_speed_tolerance_mps: f64,
+    /// A goal farther than this from the current plan's goal is a new goal, metres.
+    pub goal_change_m: f64,
+    /// Deceleration of the braking trajectory, m/s^2.
+    pub brake_decel_mps2: f64,
+}
+
+impl Default for ReplanParams {
+    fn default() -> Self {
+        Self {
+            tracking_error_m: 0.3,
+            period_s: 1.0,
+            collision_check_dt_s: 0.05,
+            collision_horizon_s: 3.0,
+            collision_margin_m: 0.0,
+            goal_tolerance_m: 0.3,
+            goal_speed_tolerance_mps: 0.1,
+            goal_change_m: 0.2,
+            brake_decel_mps2: 1.5,
+        }
+    }
+}
+
+impl Default for StPlannerParams {
+    fn default() -> Self {
+        Self {
+            footprint: Footprint {
+                front_m: 0.85,
+                rear_m: 0.25,
+                width_m: 0.6,
+            },
+            wheelbase_m: 0.6,
+            max_steer_rad: 0.6,
+            v_th_mps: 1.0,
+            a_th_mps2: 1.0,
+            yaw_rate_th_radps: 0.2,
+            d_static_th_m: 1.0,
+            d_dynamic_th_m: 1.0,
+            scales: CostScales::default(),
+            smooth_l1_eps: 1e-2,
+            yaw_rate_speed_eps_mps: 0.1,
+            heading_speed_eps_mps: 0.05,
+            min_start_speed_mps: 0.05,
+            static_circles: 0,
+            samples_per_piece: 16,
+            piece_length_m: 1.5,
+            max_pieces: 12,
+            min_piece_duration_s: 0.05,
+            solver: SolverParams::default(),
+            front_end: FrontEndParams::default(),
+            replan: ReplanParams::default(),
+        }
+    }
+}
+
+impl StPlannerParams {
+    /// Largest flat-output curvature the steering allows, 1/m.
+    pub fn max_curvature_per_m(&self) -> f64 {
+        self.max_steer_rad.tan() / self.wheelbase_m
+    }
+}
+
+impl NodeParams for StPlannerParams {
+    fn validate(&self) -> Result<(), Violation> {
+        let f = &self.footprint;
+        check_range("footprint.front_m", f.front_m, -5.0, 5.0)?;
+        check_range("footprint.rear_m", f.rear_m, -5.0, 5.0)?;
+        if !(f.length_m() > 0.0) {
+            return Err(Violation::new(
+                "footprint.front_m",
+                f.front_m,
+                format!("front_m + rear_m > 0 (rear_m = {})", f.rear_m),
+            ));
+        }
+        check_range("footprint.width_m", f.width_m, 1e-3, 5.0)?;
+        check_positive("wheelbase_m", self.wheelbase_m)?;
+        check_range("max_steer_rad", self.max_steer_rad, 1e-3, 1.5)?;
+        check_positive("v_th_mps", self.v_th_mps)?;
+        check_positive("a_th_mps2", self.a_th_mps2)?;
+        check_positive("yaw_rate_th_radps", self.yaw_rate_th_radps)?;
+        check_range("d_static_th_m", self.d_static_th_m, 0.0, 10.0)?;
+        check_range("d_dynamic_th_m", self.d_dynamic_th_m, 0.0, 10.0)?;
+        let s = &self.scales;
+        check_range("scales.time_per_s", s.time_per_s, 0.0, 1e6)?;
+        check_range("scales.feasibility", s.feasibility, 0.0, 1e6)?;
+        check_range("scales.yaw_rate", s.yaw_rate, 0.0, 1e6)?;
+        check_range("scales.static_obstacle", s.static_obstacle, 0.0, 1e6)?;
+        check_range("scales.dynamic_obstacle", s.dynamic_obstacle, 0.0, 1e6)?;
+        check_range("smooth_l1_eps", self.smooth_l1_eps, 1e-9, 1.0)?;
+        check_range("yaw_rate_speed_eps_mps", self.yaw_rate_speed_eps_mps, 1e-4, 1.0)?;
+        check_range("heading_speed_eps_mps", self.heading_speed_eps_mps, 1e-4, 1.0)?;
+        check_range("min_start_speed_mps", self.min_start_speed_mps, 0.0, 1.0)?;
+        check_range_int("static_circles", self.static_circles, 0, 16)?;
+        check_range_int("samples_per_piece", self.samples_per_piece, 2, 128)?;
+        check_range("piece_length_m", self.piece_length_m, 0.1, 20.0)?;
+        check_range_int("max_pieces", self.max_pieces, 1, 64)?;
+        check_range("min_piece_duration_s", self.min_piece_duration_s, 1e-3, 1.0)?;
+        let o = &self.solver;
+        check_range_int("solver.max_iterations", o.max_iterations, 1, 100_000)?;
+        check_range_int("solver.memory", o.memory, 1, 64)?;
+        check_range("solver.gradient_tolerance", o.gradient_tolerance, 0.0, 1.0)?;
+        check_range(
+            "solver.relative_decrease_tolerance",
+            o.relative_decrease_tolerance,
+            0.0,
+            1.0,
+        )?;
+        check_range_int("solver.past_iterations", o.past_iterations, 1, 100)?;
+        check_range_int("solver.max_line_search_steps", o.max_line_search_steps, 1, 200)?;
+        check_range("solver.armijo_c1", o.armijo_c1, 1e-12, 0.5)?;
+        if !(o.wolfe_c2 > o.armijo_c1 && o.wolfe_c2 < 1.0) {
+            return Err(Violation::new(
+                "solver.wolfe_c2",
+                o.wolfe_c2,
+                format!("(armijo_c1 = {}, 1)", o.armijo_c1),
+            ));
+        }
+        let fe = &self.front_end;
+        check_range_int("front_end.occupied_threshold", fe.occupied_threshold, 1, 100)?;
+        check_range_int("front_end.max_expansions", fe.max_expansions, 1, 10_000_000)?;
+        check_range("front_end.inflation_margin_m", fe.inflation_margin_m, 0.0, 2.0)?;
+        let r = &self.replan;
+        check_positive("replan.tracking_error_m", r.tracking_error_m)?;
+        check_range("replan.period_s", r.period_s, 0.0, 3600.0)?;
+        check_range("replan.collision_check_dt_s", r.collision_check_dt_s, 1e-3, 1.0)?;
+        check_range("replan.collision_horizon_s", r.collision_horizon_s, 0.0, 60.0)?;
+        check_range("replan.collision_margin_m", r.collision_margin_m, -1.0, 2.0)?;
+        check_positive("replan.goal_tolerance_m", r.goal_tolerance_m)?;
+        check_range(
+            "replan.goal_speed_tolerance_mps",
+            r.goal_speed_tolerance_mps,
+            0.0,
+            10.0,
+        )?;
+        check_positive("replan.goal_change_m", r.goal_change_m)?;
+        check_positive("replan.brake_decel_mps2", r.brake_decel_mps2)?;
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use swan_common::params::load;
+
+    #[test]
+    fn defaults_are_valid_and_load() {
+        StPlannerParams::default().validate().expect("defaults valid");
+        let loaded = load::<StPlannerParams>("st_planner", "/", &[], &[]).expect("loads");
+        assert_eq!(loaded.params, StPlannerParams::default());
+    }
+
+    #[test]
+    fn overrides_and_violations_name_the_key() {
+        let loaded = load::<StPlannerParams>(
+            "st_planner",
+            "/",
+            &[],
+            &[("solver.max_iterations".into(), "50".into())],
+        )
+        .expect("loads");
+        assert_eq!(loaded.params.solver.max_iterations, 50);
+        let err = load::<StPlannerParams>(
+            "st_planner",
+            "/",
+            &[],
+            &[("replan.brake_decel_mps2".into(), "-1.0".into())],
+        )
+        .expect_err("negative deceleration rejected");
+        assert!(err.to_string().contains("replan.brake_decel_mps2"), "{err}");
+        let mut p = StPlannerParams::default();
+        p.solver.wolfe_c2 = 1e-5;
+        assert_eq!(
+            p.validate().map_err(|v| v.key),
+            Err("solver.wolfe_c2".to_string())
+        );
+    }
+}

@@ -1,0 +1,807 @@
+//! The replanning step function: decides when to replan, warm-starts, optimises, checks the
+//! result against fresh perception, and falls back to the previous plan or a braking
+//! trajectory. `Planner::update(&params, &mut state, input) -> output`, no clock, no I/O.
+
+use crate::cost::{CostTerms, FootprintModel, MovingDisc, Problem};
+use crate::front_end::{self, FrontEndError};
+use crate::lbfgs::{self, LbfgsSettings, LbfgsStop};
+use crate::minco::BoundaryState;
+use crate::params::StPlannerParams;
+use glam::DVec2;
+use swan_common::{
+    DistanceField, GridMap, Person, PlannerWeights, PolyPiece, PolyTrajectory, Pose2, Time,
+};
+
+/// The robot's state in the planning frame (`odom`).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct RobotState {
+    pub pose: Pose2,
+    pub velocity_mps: DVec2,
+    pub acceleration_mps2: DVec2,
+}
+
+impl RobotState {
+    pub fn is_finite(&self) -> bool {
+        self.pose.is_finite() && self.velocity_mps.is_finite() && self.acceleration_mps2.is_finite()
+    }
+}
+
+/// A local goal: where the trajectory ends. With a heading, it passes the goal at
+/// `speed_mps` along it (a goal taken along a global path); otherwise it stops there.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Goal {
+    pub position_m: DVec2,
+    pub heading_rad: Option<f64>,
+    pub speed_mps: f64,
+}
+
+impl Goal {
+    pub fn stop_at(position_m: DVec2) -> Self {
+        Self {
+            position_m,
+            heading_rad: None,
+            speed_mps: 0.0,
+        }
+    }
+
+    pub fn is_finite(&self) -> bool {
+        self.position_m.is_finite()
+            && self.heading_rad.is_none_or(f64::is_finite)
+            && self.speed_mps.is_finite()
+            && self.speed_mps >= 0.0
+    }
+
+    fn end_velocity(&self) -> DVec2 {
+        match self.heading_rad {
+            Some(h) => DVec2::from_angle(h) * self.speed_mps,
+            None => DVec2::ZERO,
+        }
+    }
+}
+
+/// One cycle's input.
+#[derive(Clone, Copy)]
+pub struct PlannerInput<'a> {
+    pub now: Time,
+    pub robot: RobotState,
+    /// A new or repeated goal; `None` keeps the last one.
+    pub goal: Option<Goal>,
+    pub people: &'a [Person],
+    /// Time the people's positions refer to (they are moved at constant velocity from it).
+    pub people_stamp: Time,
+    /// Static obstacles.
+    pub field: &'a dyn DistanceField,
+    /// For the front end; without it the initial guess is the straight line to the goal.
+    pub costmap: Option<&'a GridMap<i8>>,
+    /// New weights from the policy, if any arrived since the last cycle.
+    pub weights: Option<PlannerWeights>,
+}
+
+impl std::fmt::Debug for PlannerInput<'_> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("PlannerInput")
+            .field("now", &self.now)
+            .field("robot", &self.robot)
+            .field("goal", &self.goal)
+            .field("people", &self.people.len())
+            .field("weights", &self.weights)
+            .finish_non_exhaustive()
+    }
+}
+
+/// Why a replan ran.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ReplanReason {
+    /// No plan yet.
+    Initial,
+    NewWeights,
+    NewGoal,
+    /// The current plan collides with fresh perception within the check horizon.
+    PredictedCollision,
+    /// The robot is farther than `replan.tracking_error_m` from the plan.
+    TrackingError,
+    /// `replan.period_s` elapsed.
+    Periodic,
+    /// The current plan ended short of the goal, or is a braking plan.
+    PlanExhausted,
+}
+
+/// Why a replan's result was rejected.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum FailureReason {
+    /// The objective was not finite at the initial guess or the coefficients could not be solved.
+    NonFinite,
+    /// The line search failed before any step.
+    NoProgress,
+    /// The front end found no free space to move into toward the goal.
+    Unreachable,
+    /// The optimised plan collides within the horizon.
+    InCollision {
+        time_s: f64,
+        clearance_m: f64,
+        with_person: Option<u64>,
+    },
+}
+
+/// Where the output trajectory came from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum PlanSource {
+    /// No goal, or no plan could be made yet.
+    None,
+    /// No replan this cycle; the current plan stands.
+    Unchanged,
+    /// A fresh optimised plan.
+    Optimised,
+    /// The replan failed; the previous plan is still collision-free and kept.
+    KeptPrevious,
+    /// The replan failed and the previous plan collides: decelerate along the current heading.
+    Braking,
+}
+
+/// What happened this cycle, for `/st_planner/status`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PlannerStatus {
+    pub source: PlanSource,
+    /// Why a replan ran (`None`: no replan).
+    pub replan_reason: Option<ReplanReason>,
+    /// Whether a replan ran and its result was adopted.
+    pub success: bool,
+    pub failure: Option<FailureReason>,
+    pub warm_started: bool,
+    pub iterations: usize,
+    pub evaluations: usize,
+    pub solver_stop: Option<LbfgsStop>,
+    /// Term values of the adopted (or rejected) optimisation result.
+    pub terms: CostTerms,
+    pub cost: f64,
+    pub weights: PlannerWeights,
+    pub goal_reached: bool,
+    /// Whether the front end reached the goal (false: partial path); `None` if it did not run.
+    pub front_end_reached_goal: Option<bool>,
+    pub front_end_error: Option<FrontEndError>,
+    /// Failed replans in a row.
+    pub consecutive_failures: u32,
+    /// People dropped this cycle for non-finite fields.
+    pub dropped_people: usize,
+    /// Inputs rejected this cycle (non-finite robot state, goal or weights).
+    pub rejected_inputs: u32,
+}
+
+/// What the node publishes.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PlannerOutput {
+    /// The current plan, if any (changed when `status.source` is `Optimised` or `Braking`).
+    pub trajectory: Option<PolyTrajectory>,
+    pub status: PlannerStatus,
+}
+
+#[derive(Clone, Debug, PartialEq)]
+struct Plan {
+    trajectory: PolyTrajectory,
+    goal: Goal,
+    /// Where the trajectory really ends: the goal, or the reachable point nearest to it.
+    tail: BoundaryState,
+    waypoints: Vec<DVec2>,
+    durations: Vec<f64>,
+    braking: bool,
+}
+
+/// Everything the planner carries between cycles.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PlannerState {
+    plan: Option<Plan>,
+    goal: Option<Goal>,
+    weights: PlannerWeights,
+    last_replan: Option<Time>,
+    consecutive_failures: u32,
+    /// Totals since start, for diagnostics.
+    pub total_replans: u64,
+    pub total_failures: u64,
+    pub total_rejected_inputs: u64,
+}
+
+impl PlannerState {
+    /// A fresh state using `weights` until the policy sends others.
+    pub fn new(weights: PlannerWeights) -> Self {
+        Self {
+            plan: None,
+            goal: None,
+            weights,
+            last_replan: None,
+            consecutive_failures: 0,
+            total_replans: 0,
+            total_failures: 0,
+            total_rejected_inputs: 0,
+        }
+    }
+
+    pub fn weights(&self) -> PlannerWeights {
+        self.weights
+    }
+
+    pub fn trajectory(&self) -> Option<&PolyTrajectory> {
+        self.plan.as_ref().map(|p| &p.trajectory)
+    }
+}
+
+impl Default for PlannerState {
+    fn default() -> Self {
+        Self::new(PlannerWeights::default())
+    }
+}
+
+/// A collision found along a trajectory.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Collision {
+    /// Seconds after the check's start.
+    pub time_s: f64,
+    pub clearance_m: f64,
+    pub with_person: Option<u64>,
+}
+
+/// The first time within `[from_s, from_s + horizon_s]` (trajectory-relative) at which the
+/// footprint comes closer than `margin_m` to a person (moved at constant velocity, positions
+/// given at trajectory time `from_s`) or to a static obstacle (through the covering circles).
+#[allow(clippy::too_many_arguments)]
+pub fn first_collision(
+    params: &StPlannerParams,
+    trajectory: &PolyTrajectory,
+    from_s: f64,
+    horizon_s: f64,
+    start_heading: DVec2,
+    people: &[(u64, MovingDisc)],
+    field: &dyn DistanceField,
+) -> Option<Collision> {
+    let fp = FootprintModel::new(params);
+    let margin = params.replan.collision_margin_m;
+    let dt = params.replan.collision_check_dt_s.max(1e-3);
+    let end = trajectory.duration_s().min(from_s + horizon_s);
+    let mut heading = if start_heading.length() > 0.5 {
+        start_heading.normalize()
+    } else {
+        DVec2::X
+    };
+    let steps = (((end - from_s) / dt).ceil().max(0.0) as usize).min(100_000);
+    for k in 0..=steps {
+        let t = (from_s + k as f64 * dt).min(end);
+        let st = trajectory.eval_rel(t);
+        let speed = st.velocity_mps.length();
+        if speed >= params.heading_speed_eps_mps {
+            heading = st.velocity_mps / speed;
+        }
+        let p = st.position_m;
+        let rel = t - from_s;
+        for &(id, person) in people {
+            let c = person.at(rel);
+            let (d, _, _) = fp.disc_distance(p, heading, c, person.radius_m);
+            if d < margin {
+                return Some(Collision {
+                    time_s: rel,
+                    clearance_m: d,
+                    with_person: Some(id),
+                });
+            }
+        }
+        for &o in &fp.circle_offsets_m {
+            let (dist, _) = field.distance_and_gradient(p + o * heading);
+            let d = dist - fp.circle_radius_m;
+            if d < margin || dist.is_nan() {
+                return Some(Collision {
+                    time_s: rel,
+                    clearance_m: d,
+                    with_person: None,
+                });
+            }
+        }
+    }
+    None
+}
+
+/// A trajectory that decelerates from `robot`'s velocity along its direction at `decel_mps2`
+/// and holds (a short hold if already at rest).
+pub fn braking_trajectory(robot: &RobotState, decel_mps2: f64, now: Time) -> PolyTrajectory {
+    let p0 = robot.pose.position();
+    let v0 = if robot.velocity_mps.is_finite() {
+        robot.velocity_mps
+    } else {
+        DVec2::ZERO
+    };
+    let speed = v0.length();
+    let piece = if speed > 1e-3 && decel_mps2 > 0.0 {
+        let dir = v0 / speed;
+        let a = -decel_mps2 * dir;
+        PolyPiece {
+            duration_s: speed / decel_mps2,
+            coeffs: [
+                [p0.x, v0.x, 0.5 * a.x, 0.0, 0.0, 0.0],
+                [p0.y, v0.y, 0.5 * a.y, 0.0, 0.0, 0.0],
+            ],
+        }
+    } else {
+        PolyPiece {
+            duration_s: 0.5,
+            coeffs: [[p0.x, 0.0, 0.0, 0.0, 0.0, 0.0], [p0.y, 0.0, 0.0, 0.0, 0.0, 0.0]],
+        }
+    };
+    PolyTrajectory {
+        start_time: now,
+        pieces: vec![piece],
+    }
+}
+
+/// Result of one optimisation.
+#[derive(Clone, Debug)]
+pub struct Solution {
+    pub trajectory: PolyTrajectory,
+    /// End state the trajectory was planned to.
+    pub tail: BoundaryState,
+    pub waypoints: Vec<DVec2>,
+    pub durations: Vec<f64>,
+    pub terms: CostTerms,
+    pub cost: f64,
+    pub stop: LbfgsStop,
+    pub iterations: usize,
+    pub evaluations: usize,
+}
+
+/// Optimises from an initial guess. Errors only where no trajectory exists at all.
+#[allow(clippy::too_many_arguments)]
+pub fn optimise(
+    params: &StPlannerParams,
+    weights: &PlannerWeights,
+    head: BoundaryState,
+    tail: BoundaryState,
+    start_heading: DVec2,
+    waypoints: &[DVec2],
+    durations: &[f64],
+    people: &[MovingDisc],
+    field: &dyn DistanceField,
+    now: Time,
+) -> Result<Solution, FailureReason> {
+    let n = durations.len().max(1);
+    let mut problem = Problem::new(params, weights, head, tail, start_heading, n, people, field);
+    let mut x = problem.pack(waypoints, durations);
+    if x.len() != problem.dim() {
+        return Err(FailureReason::NonFinite);
+    }
+    let settings = LbfgsSettings::from(&params.solver);
+    let report = lbfgs::minimize(|x, g| problem.evaluate(x, g), &mut x, &settings);
+    if report.stop == LbfgsStop::NonFiniteStart || !report.value.is_finite() {
+        return Err(FailureReason::NonFinite);
+    }
+    if report.stop == LbfgsStop::LineSearchFailed && report.iterations == 0 {
+        return Err(FailureReason::NoProgress);
+    }
+    let mut g = vec![0.0; x.len()];
+    let cost = problem.evaluate(&x, &mut g);
+    let terms = problem.terms();
+    let pieces = problem.pieces_of(&x).map_err(|_| FailureReason::NonFinite)?;
+    let (waypoints, durations) = problem.decode(&x);
+    let trajectory = PolyTrajectory {
+        start_time: now,
+        pieces,
+    };
+    if trajectory.validate().is_err() || !cost.is_finite() {
+        return Err(FailureReason::NonFinite);
+    }
+    Ok(Solution {
+        trajectory,
+        tail,
+        waypoints,
+        durations,
+        terms,
+        cost,
+        stop: report.stop,
+        iterations: report.iterations,
+        evaluations: report.evaluations,
+    })
+}
+
+/// The planner's step function.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Planner;
+
+impl Planner {
+    pub fn update(
+        params: &StPlannerParams,
+        state: &mut PlannerState,
+        input: PlannerInput<'_>,
+    ) -> PlannerOutput {
+        let mut status = PlannerStatus {
+            source: PlanSource::Unchanged,
+            replan_reason: None,
+            success: false,
+            failure: None,
+            warm_started: false,
+            iterations: 0,
+            evaluations: 0,
+            solver_stop: None,
+            terms: CostTerms::default(),
+            cost: f64::NAN,
+            weights: state.weights,
+            goal_reached: false,
+            front_end_reached_goal: None,
+            front_end_error: None,
+            consecutive_failures: state.consecutive_failures,
+            dropped_people: 0,
+            rejected_inputs: 0,
+        };
+        let now = input.now;
+
+        let mut reason: Option<ReplanReason> = None;
+        let mut trigger = |r: ReplanReason| {
+            if reason.is_none() {
+                reason = Some(r);
+            }
+        };
+        if let Some(w) = input.weights {
+            if !w.is_valid() {
+                status.rejected_inputs += 1;
+            } else if w != state.weights {
+                state.weights = w;
+                trigger(ReplanReason::NewWeights);
+            }
+        }
+        status.weights = state.weights;
+        if let Some(g) = input.goal {
+            if !g.is_finite() {
+                status.rejected_inputs += 1;
+            } else {
+                let changed = match &state.goal {
+                    Some(old) => {
+                        (old.position_m - g.position_m).length() > params.replan.goal_change_m
+                            || old.heading_rad != g.heading_rad
+                            || (old.speed_mps - g.speed_mps).abs() > 1e-6
+                    }
+                    None => true,
+                };
+                if changed {
+                    state.goal = Some(g);
+                    trigger(ReplanReason::NewGoal);
+                }
+            }
+        }
+        if !input.robot.is_finite() {
+            // Nothing sound can be planned from a corrupt state: keep the plan the tracker has.
+            status.rejected_inputs += 1;
+            state.total_rejected_inputs += u64::from(status.rejected_inputs);
+            return Self::output(state, status);
+        }
+        state.total_rejected_inputs += u64::from(status.rejected_inputs);
+        let Some(goal) = state.goal else {
+            status.source = PlanSource::None;
+            return Self::output(state, status);
+        };
+
+        let people: Vec<(u64, MovingDisc)> = {
+            let dt = now - input.people_stamp;
+            let mut out = Vec::with_capacity(input.people.len());
+            for p in input.people {
+                if p.is_finite() && p.radius_m >= 0.0 && dt.is_finite() {
+                    out.push((
+                        p.id,
+                        MovingDisc {
+                            position_m: p.predict(dt),
+                            velocity_mps: p.velocity_mps,
+                            radius_m: p.radius_m,
+                        },
+                    ));
+                } else {
+                    status.dropped_people += 1;
+                }
+            }
+            out
+        };
+
+        let robot = input.robot;
+        let robot_pos = robot.pose.position();
+        let robot_heading = robot.pose.heading();
+        if (robot_pos - goal.position_m).length() <= params.replan.goal_tolerance_m
+            && robot.velocity_mps.length() <= params.replan.goal_speed_tolerance_mps.max(goal.speed_mps)
+        {
+            status.goal_reached = true;
+            return Self::output(state, status);
+        }
+
+        // Triggers from the current plan.
+        let mut tracking_ok = false;
+        if let Some(plan) = &state.plan {
+            let rel = now - plan.trajectory.start_time;
+            let st = plan.trajectory.eval_rel(rel);
+            tracking_ok = (st.position_m - robot_pos).length() <= params.replan.tracking_error_m;
+            if !tracking_ok {
+                trigger(ReplanReason::TrackingError);
+            }
+            if first_collision(
+                params,
+                &plan.trajectory,
+                rel.max(0.0),
+                params.replan.collision_horizon_s,
+                robot_heading,
+                &people,
+                input.field,
+            )
+            .is_some()
+            {
+                trigger(ReplanReason::PredictedCollision);
+            }
+            if plan.braking || rel >= plan.trajectory.duration_s() {
+                trigger(ReplanReason::PlanExhausted);
+            }
+        } else {
+            trigger(ReplanReason::Initial);
+        }
+        if let Some(last) = state.last_replan {
+            if params.replan.period_s > 0.0 && now - last >= params.replan.period_s {
+                trigger(ReplanReason::Periodic);
+            }
+        }
+        let Some(reason) = reason else {
+            return Self::output(state, status);
+        };
+        status.replan_reason = Some(reason);
+        state.last_replan = Some(now);
+        state.total_replans += 1;
+
+        // Start from the plan's own state while it is tracked (keeps the reference continuous
+        // for the tracker); from the measurement otherwise.
+        let mut head = BoundaryState {
+            position_m: robot_pos,
+            velocity_mps: robot.velocity_mps,
+            acceleration_mps2: robot.acceleration_mps2,
+        };
+        if tracking_ok {
+            if let Some(plan) = &state.plan {
+                let st = plan.trajectory.eval_rel(now - plan.trajectory.start_time);
+                head = BoundaryState {
+                    position_m: st.position_m,
+                    velocity_mps: st.velocity_mps,
+                    acceleration_mps2: st.acceleration_mps2,
+                };
+            }
+        }
+        // The flat output's heading at the start must be the robot's yaw: enforce a minimal
+        // forward speed along it (a car cannot move sideways, nor turn on the spot).
+        let forward = head.velocity_mps.dot(robot_heading);
+        if forward < params.min_start_speed_mps {
+            head.velocity_mps = robot_heading * params.min_start_speed_mps;
+            head.acceleration_mps2 = robot_heading * head.acceleration_mps2.dot(robot_heading);
+        }
+        let tail = BoundaryState {
+            position_m: goal.position_m,
+            velocity_mps: goal.end_velocity(),
+            acceleration_mps2: DVec2::ZERO,
+        };
+        let discs: Vec<MovingDisc> = people.iter().map(|(_, d)| *d).collect();
+        let weights = state.weights;
+
+        let attempt = |waypoints: &[DVec2],
+                       durations: &[f64],
+                       tail: BoundaryState,
+                       status: &mut PlannerStatus| {
+            let res = optimise(
+                params,
+                &weights,
+                head,
+                tail,
+                robot_heading,
+                waypoints,
+                durations,
+                &discs,
+                input.field,
+                now,
+            );
+            match res {
+                Ok(mut sol) => {
+                    sol.tail = tail;
+                    status.iterations += sol.iterations;
+                    status.evaluations += sol.evaluations;
+                    status.solver_stop = Some(sol.stop);
+                    status.terms = sol.terms;
+                    status.cost = sol.cost;
+                    match first_collision(
+                        params,
+                        &sol.trajectory,
+                        0.0,
+                        params.replan.collision_horizon_s,
+                        robot_heading,
+                        &people,
+                        input.field,
+                    ) {
+                        None => Ok(sol),
+                        Some(c) => Err(FailureReason::InCollision {
+                            time_s: c.time_s,
+                            clearance_m: c.clearance_m,
+                            with_person: c.with_person,
+                        }),
+                    }
+                }
+                Err(e) => Err(e),
+            }
+        };
+
+        let mut result = Err(FailureReason::NonFinite);
+        let warm = state
+            .plan
+            .as_ref()
+            .filter(|p| {
+                // A plan to a stand-in for an unreachable goal is redone from the front end.
+                !p.braking
+                    && (p.goal.position_m - goal.position_m).length() <= params.replan.goal_change_m
+                    && (p.tail.position_m - p.goal.position_m).length() <= params.replan.goal_change_m
+            })
+            .and_then(|p| shift_plan(params, p, now).map(|(q, t)| (q, t, p.tail)));
+        if let Some((wq, wt, wtail)) = &warm {
+            status.warm_started = true;
+            result = attempt(wq, wt, *wtail, &mut status);
+        }
+        if result.is_err() {
+            let Some((wq, wt, reachable)) =
+                Self::cold_guess(params, &input, head, &goal, &mut status)
+            else {
+                return Self::fail(params, state, status, FailureReason::Unreachable, &robot, robot_heading, &people, input.field, now, goal, tail);
+            };
+            let mut cold_tail = tail;
+            if let Some(end) = reachable {
+                // The goal cannot be reached: stop at the reachable point nearest to it.
+                cold_tail = BoundaryState {
+                    position_m: end,
+                    velocity_mps: DVec2::ZERO,
+                    acceleration_mps2: DVec2::ZERO,
+                };
+            }
+            let cold = attempt(&wq, &wt, cold_tail, &mut status);
+            if cold.is_ok() || warm.is_none() {
+                result = cold;
+            }
+        }
+
+        match result {
+            Ok(sol) => {
+                status.source = PlanSource::Optimised;
+                status.success = true;
+                state.consecutive_failures = 0;
+                state.plan = Some(Plan {
+                    trajectory: sol.trajectory,
+                    goal,
+                    tail: sol.tail,
+                    waypoints: sol.waypoints,
+                    durations: sol.durations,
+                    braking: false,
+                });
+            }
+            Err(failure) => {
+                return Self::fail(
+                    params,
+                    state,
+                    status,
+                    failure,
+                    &robot,
+                    robot_heading,
+                    &people,
+                    input.field,
+                    now,
+                    goal,
+                    tail,
+                );
+            }
+        }
+        status.consecutive_failures = state.consecutive_failures;
+        Self::output(state, status)
+    }
+
+    /// Keeps the previous plan if it is still collision-free, else brakes.
+    #[allow(clippy::too_many_arguments)]
+    fn fail(
+        params: &StPlannerParams,
+        state: &mut PlannerState,
+        mut status: PlannerStatus,
+        failure: FailureReason,
+        robot: &RobotState,
+        robot_heading: DVec2,
+        people: &[(u64, MovingDisc)],
+        field: &dyn DistanceField,
+        now: Time,
+        goal: Goal,
+        tail: BoundaryState,
+    ) -> PlannerOutput {
+        status.failure = Some(failure);
+        state.consecutive_failures += 1;
+        state.total_failures += 1;
+        let keep = state.plan.as_ref().is_some_and(|plan| {
+            let rel = (now - plan.trajectory.start_time).max(0.0);
+            rel < plan.trajectory.duration_s()
+                && first_collision(
+                    params,
+                    &plan.trajectory,
+                    rel,
+                    params.replan.collision_horizon_s,
+                    robot_heading,
+                    people,
+                    field,
+                )
+                .is_none()
+        });
+        if keep {
+            status.source = PlanSource::KeptPrevious;
+        } else {
+            status.source = PlanSource::Braking;
+            state.plan = Some(Plan {
+                trajectory: braking_trajectory(robot, params.replan.brake_decel_mps2, now),
+                goal,
+                tail,
+                waypoints: Vec::new(),
+                durations: Vec::new(),
+                braking: true,
+            });
+        }
+        status.consecutive_failures = state.consecutive_failures;
+        Self::output(state, status)
+    }
+
+    fn output(state: &PlannerState, status: PlannerStatus) -> PlannerOutput {
+        PlannerOutput {
+            trajectory: state.plan.as_ref().map(|p| p.trajectory.clone()),
+            status,
+        }
+    }
+
+    fn cold_guess(
+        params: &StPlannerParams,
+        input: &PlannerInput<'_>,
+        head: BoundaryState,
+        goal: &Goal,
+        status: &mut PlannerStatus,
+    ) -> Option<(Vec<DVec2>, Vec<f64>, Option<DVec2>)> {
+        let start = head.position_m;
+        let mut points = vec![start, goal.position_m];
+        let mut reachable = None;
+        if let Some(grid) = input.costmap {
+            match front_end::plan_path(params, grid, start, goal.position_m) {
+                Ok(path) => {
+                    status.front_end_reached_goal = Some(path.reached_goal);
+                    let mut pts = path.points;
+                    if let Some(&end) = pts.last() {
+                        if path.reached_goal {
+                            if (end - goal.position_m).length() > 1e-9 {
+                                pts.push(goal.position_m);
+                            }
+                        } else if (end - start).length() > params.replan.goal_tolerance_m {
+                            reachable = Some(end);
+                        } else {
+                            // Nowhere to go: the caller brakes rather than drive into the obstacle.
+                            return None;
+                        }
+                    }
+                    if pts.len() >= 2 {
+                        points = pts;
+                    }
+                }
+                Err(e) => status.front_end_error = Some(e),
+            }
+        }
+        let v_end = if reachable.is_some() { 0.0 } else { goal.speed_mps };
+        let (q, t) = front_end::initial_guess(params, &points, head.velocity_mps.length(), v_end);
+        Some((q, t, reachable))
+    }
+}
+
+/// The previous plan's waypoints and durations with the elapsed time cut off the front.
+fn shift_plan(params: &StPlannerParams, plan: &Plan, now: Time) -> Option<(Vec<DVec2>, Vec<f64>)> {
+    let elapsed = now - plan.trajectory.start_time;
+    if !elapsed.is_finite() || elapsed < 0.0 || plan.durations.is_empty() {
+        return None;
+    }
+    let min_first = 2.0 * params.min_piece_duration_s;
+    let mut t_end = 0.0;
+    for (i, &d) in plan.durations.iter().enumerate() {
+        t_end += d;
+        if t_end - elapsed > min_first {
+            let mut durations = vec![t_end - elapsed];
+            durations.extend_from_slice(&plan.durations[i + 1..]);
+            let waypoints = plan.waypoints[i.min(plan.waypoints.len())..].to_vec();
+            return Some((waypoints, durations));
+        }
+    }
+    None
+}
