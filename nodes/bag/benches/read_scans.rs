@@ -1,0 +1,73 @@
+//! Read-and-decode throughput of LaserScan-sized messages (1080 beams, ~8.7 kB with
+//! intensities) from a zstd-compressed bag built inside the benchmark. Target: >= 200 MB/s of
+//! serialized message bytes.
+
+use criterion::{Criterion, Throughput, criterion_group, criterion_main};
+use swan_bag::{BagReader, BagWriter, Filter, QosProfile, WriterOptions};
+use swan_common::Time;
+use swan_msgs::sensor_msgs::LaserScan;
+use swan_msgs::std_msgs::Header;
+
+const SCANS: usize = 6000;
+const BEAMS: usize = 1080;
+
+fn scan(i: usize) -> LaserScan {
+    let ranges = (0..BEAMS)
+        .map(|b| 2.0 + ((b * 7 + i * 13) % 1000) as f32 * 0.01)
+        .collect();
+    LaserScan {
+        header: Header {
+            frame_id: "laser_front".into(),
+            ..Default::default()
+        },
+        angle_min: -2.356,
+        angle_max: 2.356,
+        angle_increment: 4.712 / BEAMS as f32,
+        time_increment: 0.0,
+        scan_time: 0.025,
+        range_min: 0.05,
+        range_max: 30.0,
+        ranges,
+        intensities: Vec::new(),
+    }
+}
+
+fn bench(c: &mut Criterion) {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let bag = dir.path().join("scans");
+    let mut w = BagWriter::create(
+        &bag,
+        WriterOptions {
+            sync_chunks: false,
+            ..Default::default()
+        },
+    )
+    .expect("create bag");
+    let qos = [QosProfile::sensor_data()];
+    for i in 0..SCANS {
+        let t = Time::from_nanos(1_700_000_000_000_000_000 + i as i64 * 25_000_000);
+        w.write("/scan_front", &qos, t, &scan(i)).expect("write");
+    }
+    w.close().expect("close");
+
+    let mut reader = BagReader::open(&bag).expect("open");
+    let bytes: usize = reader.messages(&Filter::all()).map(|m| m.data().len()).sum();
+    let mut group = c.benchmark_group("read_decode");
+    group.throughput(Throughput::Bytes(bytes as u64));
+    group.sample_size(10);
+    group.bench_function("laserscan_1080_zstd", |b| {
+        b.iter(|| {
+            let mut reader = BagReader::open(&bag).expect("open");
+            let mut beams = 0usize;
+            for m in reader.messages(&Filter::all()) {
+                let s: LaserScan = m.decode().expect("decode");
+                beams += s.ranges.len();
+            }
+            assert_eq!(beams, SCANS * BEAMS);
+        })
+    });
+    group.finish();
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);

@@ -1,0 +1,28 @@
+//! rosbag2-compatible bags with MCAP storage, without middleware: the recorder and player in
+//! `swan-ros` hand this crate serialized messages and take them back.
+//!
+//! - [`BagWriter`]: a bag directory (`metadata.yaml`, `<name>_<n>.mcap`), `ros2` profile,
+//!   `ros2msg` schemas, CDR, QoS metadata, zstd chunks, size/duration splits, crash-safe.
+//! - [`BagReader`]: bag directories (rosbag2, `rosbags`, this crate) or bare `.mcap` files,
+//!   in log-time order across split files, with topic and time filters; damaged files are
+//!   read as far as they go and what was skipped is listed in a [`ReadReport`].
+//! - [`BagInfo`]: what `ros2 bag info` shows.
+
+mod error;
+mod info;
+mod mcap_file;
+pub mod metadata;
+mod parse;
+pub mod qos;
+mod reader;
+mod report;
+mod writer;
+
+pub use error::BagError;
+pub use info::{BagInfo, TopicInfo};
+pub use mcap_file::{Connection, ReadOptions};
+pub use metadata::BagMetadata;
+pub use qos::QosProfile;
+pub use reader::{BagReader, Filter, Message, Messages};
+pub use report::{Issue, IssueKind, ReadReport};
+pub use writer::{BagWriter, ChunkCompression, TopicId, TopicSpec, WriterOptions};

@@ -1,0 +1,197 @@
+//! Interoperability with independent implementations: bags written here are read by Python
+//! `rosbags` (AnyReader) and by `mcap` + `mcap-ros2-support`; bags written by `rosbags` are
+//! read here.
+
+mod common;
+
+use common::*;
+use serde_json::Value;
+use swan_bag::{BagError, BagReader, BagWriter, Filter, QosProfile, TopicSpec, WriterOptions};
+use swan_msgs::geometry_msgs::Twist;
+use swan_msgs::sensor_msgs::LaserScan;
+
+const WIDGET_DEF: &str = "string name\nint32 id\n";
+
+/// CDR of acme_msgs/Widget{name, id}, which Swan has no type for.
+fn widget_cdr(name: &str, id: i32) -> Vec<u8> {
+    let mut b = vec![0, 1, 0, 0];
+    b.extend_from_slice(&(name.len() as u32 + 1).to_le_bytes());
+    b.extend_from_slice(name.as_bytes());
+    b.push(0);
+    while b.len() % 4 != 0 {
+        b.push(0);
+    }
+    b.extend_from_slice(&id.to_le_bytes());
+    b
+}
+
+fn check_python_view(list: &[Value], reader: &str, scans: usize, twists: usize, widgets: usize) {
+    let on = |topic: &str| -> Vec<&Value> { list.iter().filter(|m| m["topic"] == topic).collect() };
+    let s = on("/scan");
+    let c = on("/cmd_vel");
+    let w = on("/widget");
+    assert_eq!((s.len(), c.len(), w.len()), (scans, twists, widgets), "{reader}: counts");
+    for (i, m) in s.iter().enumerate() {
+        assert_eq!(m["type"], "sensor_msgs/msg/LaserScan", "{reader}");
+        assert_eq!(m["log_time"].as_i64(), Some(scan_time(i).nanos), "{reader}: scan {i} time");
+        let want = scan(i, 16);
+        let ranges: Vec<f32> = m["msg"]["ranges"]
+            .as_array()
+            .expect("ranges")
+            .iter()
+            .map(|v| v.as_f64().expect("float") as f32)
+            .collect();
+        assert_eq!(ranges, want.ranges, "{reader}: scan {i} ranges");
+        assert_eq!(m["msg"]["header"]["frame_id"], "laser_front", "{reader}");
+        assert_eq!(
+            m["msg"]["header"]["stamp"]["nanosec"].as_u64(),
+            Some(want.header.stamp.nanosec as u64),
+            "{reader}"
+        );
+    }
+    for (j, m) in c.iter().enumerate() {
+        assert_eq!(m["msg"]["linear"]["x"].as_f64(), Some(j as f64 / 8.0), "{reader}");
+        assert_eq!(m["msg"]["angular"]["z"].as_f64(), Some(-(j as f64) / 16.0), "{reader}");
+    }
+    for (k, m) in w.iter().enumerate() {
+        assert_eq!(m["msg"]["name"], format!("w{k}").as_str(), "{reader}");
+        assert_eq!(m["msg"]["id"].as_i64(), Some(k as i64), "{reader}");
+    }
+    let times: Vec<i64> = list.iter().map(|m| m["log_time"].as_i64().unwrap_or(-1)).collect();
+    let mut sorted = times.clone();
+    sorted.sort_unstable();
+    assert_eq!(times, sorted, "{reader}: not in log-time order");
+}
+
+fn write_swan_bag(dir: &std::path::Path, options: WriterOptions) {
+    let mut w = BagWriter::create(dir, options).expect("create");
+    let widget = w
+        .add_topic(TopicSpec {
+            name: "/widget".into(),
+            type_name: "acme_msgs/msg/Widget".into(),
+            definition: WIDGET_DEF.into(),
+            qos: vec![QosProfile::latched()],
+            type_description_hash: String::new(),
+        })
+        .expect("add widget");
+    // In log-time order, as a recorder receives them: rosbags and mcap_ros2 read split files
+    // one after the other, so only a time-ordered bag reads time-ordered there.
+    let mut events: Vec<(swan_common::Time, u8, usize)> = (0..30)
+        .map(|i| (scan_time(i), 0, i))
+        .chain((0..20).map(|j| (twist_time(j), 1, j)))
+        .chain((0..5).map(|k| (scan_time(k * 6), 2, k)))
+        .collect();
+    events.sort_by_key(|e| (e.0, e.1));
+    for (t, kind, n) in events {
+        match kind {
+            0 => w.write("/scan", &[QosProfile::sensor_data()], t, &scan(n, 16)),
+            1 => w.write("/cmd_vel", &[QosProfile::reliable()], t, &twist(n)),
+            _ => w.write_raw(widget, t, t, &widget_cdr(&format!("w{n}"), n as i32)),
+        }
+        .expect("write");
+    }
+    w.close().expect("close");
+}
+
+#[test]
+fn bags_written_here_read_by_rosbags_and_mcap_ros2() {
+    let tmp = tempfile::tempdir().expect("tmp");
+    for (name, options) in [
+        ("zstd", WriterOptions::default()),
+        (
+            "plain_split",
+            WriterOptions {
+                compression: swan_bag::ChunkCompression::None,
+                chunk_size_bytes: 2048,
+                split_size_bytes: Some(4096),
+                ..Default::default()
+            },
+        ),
+        (
+            "duration_split",
+            WriterOptions {
+                split_duration_ns: Some(1_000_000_000),
+                ..Default::default()
+            },
+        ),
+    ] {
+        let dir = tmp.path().join(name);
+        write_swan_bag(&dir, options);
+        let files = BagReader::open(&dir).expect("open").files().len();
+        if name != "zstd" {
+            assert!(files > 1, "{name}: expected split files, got {files}");
+        }
+        let out: Value = serde_json::from_str(&interop(&["read", dir.to_str().expect("utf8")]))
+            .expect("json");
+        for reader in ["rosbags", "mcap_ros2"] {
+            let list = out[reader].as_array().expect("list");
+            check_python_view(list, &format!("{name}/{reader}"), 30, 20, 5);
+        }
+    }
+}
+
+#[test]
+fn reads_bags_written_by_rosbags() {
+    let tmp = tempfile::tempdir().expect("tmp");
+    for zstd in [false, true] {
+        let dir = tmp.path().join(if zstd { "zstd" } else { "plain" });
+        let mut args = vec!["write", dir.to_str().expect("utf8"), "mcap"];
+        if zstd {
+            args.push("zstd");
+        }
+        interop(&args);
+        let mut r = BagReader::open(&dir).expect("open rosbags bag");
+        assert!(r.report().is_clean(), "{}", r.report());
+        let info = r.info();
+        assert_eq!(info.message_count, 55, "{info}");
+        let msgs: Vec<_> = r.messages(&Filter::all()).collect();
+        assert_eq!(msgs.len(), 55);
+        assert!(msgs.windows(2).all(|w| w[0].log_time <= w[1].log_time));
+        let scans: Vec<LaserScan> = msgs
+            .iter()
+            .filter(|m| m.topic() == "/scan")
+            .map(|m| m.decode().expect("decode scan"))
+            .collect();
+        assert_eq!(scans.len(), 30);
+        for (i, s) in scans.iter().enumerate() {
+            assert_eq!(*s, scan(i, 16), "scan {i}");
+        }
+        let twists: Vec<Twist> = msgs
+            .iter()
+            .filter(|m| m.topic() == "/cmd_vel")
+            .map(|m| m.decode().expect("decode twist"))
+            .collect();
+        assert_eq!(twists, (0..20).map(twist).collect::<Vec<_>>());
+        // The unknown type is readable raw, and typed decoding refuses it by name.
+        let widgets: Vec<_> = msgs.iter().filter(|m| m.topic() == "/widget").collect();
+        assert_eq!(widgets.len(), 5);
+        assert_eq!(widgets[0].connection.type_name, "acme_msgs/msg/Widget");
+        assert_eq!(widgets[2].data(), widget_cdr("w2", 2).as_slice());
+        assert!(matches!(
+            widgets[0].decode::<LaserScan>(),
+            Err(BagError::TypeMismatch { .. })
+        ));
+        let scan_conn = &msgs.iter().find(|m| m.topic() == "/scan").expect("scan").connection;
+        assert_eq!(scan_conn.qos(), vec![QosProfile::sensor_data()]);
+    }
+}
+
+#[test]
+fn db3_bags_are_a_clear_error() {
+    let tmp = tempfile::tempdir().expect("tmp");
+    let dir = tmp.path().join("db3");
+    interop(&["write", dir.to_str().expect("utf8"), "sqlite3"]);
+    let err = BagReader::open(&dir).expect_err("db3 is not supported");
+    assert!(matches!(err, BagError::Db3NotSupported { .. }), "{err}");
+    assert!(err.to_string().contains("db3 storage not supported"), "{err}");
+    let db3 = std::fs::read_dir(&dir)
+        .expect("ls")
+        .flatten()
+        .map(|e| e.path())
+        .find(|p| p.extension().is_some_and(|e| e == "db3"))
+        .expect("a .db3 file");
+    assert!(matches!(
+        BagReader::open(&db3),
+        Err(BagError::Db3NotSupported { .. })
+    ));
+}
