@@ -1,0 +1,128 @@
+//! One MPC solve (goal: median under 1 ms on one core), and one whole tracker cycle.
+//!
+//! `cargo bench -p swan-traj-tracker --bench mpc_solve`
+
+use criterion::{Criterion, criterion_group, criterion_main};
+use std::hint::black_box;
+use swan_common::{DVec2, PolyTrajectory, Pose2, Time};
+use swan_traj_tracker::model::{Input, NX, State};
+use swan_traj_tracker::tracker::{ObstaclePoints, Odometry, TrackerInput, TrackerState, update};
+use swan_traj_tracker::{Mpc, RefPoint, TrajTrackerParams, reference, scenarios};
+
+/// The S-curve at 1 m/s, sampled mid-bend, with the robot slightly off the reference.
+fn problem(
+    params: &TrajTrackerParams,
+) -> (PolyTrajectory, State, Vec<RefPoint>, Vec<State>, Vec<Input>) {
+    let traj = scenarios::s_curve(Pose2::IDENTITY, 1.0, 0.4, 8.0, 2.0, 1.0).expect("trajectory");
+    let n = params.horizon();
+    let mut refs = Vec::new();
+    reference::sample(params, &traj, 3.0, params.mpc.step_s, n + 1, 0.0, &mut refs);
+    let r0 = refs[0];
+    let off = r0.position_m + DVec2::new(-r0.yaw_rad.sin(), r0.yaw_rad.cos()) * 0.05;
+    let x0 = [
+        off.x,
+        off.y,
+        r0.yaw_rad + 0.05,
+        0.95,
+        r0.turn,
+        0.95,
+        r0.turn,
+    ];
+    let lin_x: Vec<State> = refs[..n]
+        .iter()
+        .map(|r| {
+            [
+                r.position_m.x,
+                r.position_m.y,
+                r.yaw_rad,
+                r.speed_mps,
+                r.turn,
+                r.speed_mps,
+                r.turn,
+            ]
+        })
+        .collect();
+    let lin_u = vec![[0.0; 2]; n];
+    assert_eq!(x0.len(), NX);
+    (traj, x0, refs, lin_x, lin_u)
+}
+
+fn bench(c: &mut Criterion) {
+    let params = TrajTrackerParams::default();
+    let (traj, x0, refs, lin_x, lin_u) = problem(&params);
+
+    let mut mpc = Mpc::new(&params);
+    c.bench_function("mpc_solve (N=20, structure reused)", |b| {
+        b.iter(|| {
+            let sol = mpc
+                .solve(&params, black_box(&x0), &refs, &lin_x, &lin_u)
+                .expect("solves");
+            black_box(sol.inputs[0])
+        })
+    });
+    c.bench_function("mpc_solve (N=20, solver rebuilt)", |b| {
+        b.iter(|| {
+            let mut fresh = Mpc::new(&params);
+            let sol = fresh
+                .solve(&params, black_box(&x0), &refs, &lin_x, &lin_u)
+                .expect("solves");
+            black_box(sol.inputs[0])
+        })
+    });
+
+    // A whole cycle: inputs, reference, MPC and the obstacle zone over two lidars' worth of
+    // points (720, a ring 3 m out: none in the zone, all of them checked).
+    let points: Vec<DVec2> = (0..720)
+        .map(|i| {
+            let a = i as f64 * std::f64::consts::TAU / 720.0;
+            DVec2::new(3.0 * a.cos(), 3.0 * a.sin())
+        })
+        .collect();
+    let mut state = TrackerState::new();
+    let mut t = 3.0;
+    let mut cycle: u64 = 0;
+    let dt = params.period_s();
+    c.bench_function("tracker update (MPC + 720 obstacle points)", |b| {
+        b.iter(|| {
+            let now = Time::from_secs_f64(t);
+            let send = cycle % 25 == 0;
+            cycle += 1;
+            let ref_now = traj.eval(now);
+            let v = ref_now.velocity_mps;
+            let obs = ObstaclePoints {
+                stamp: now,
+                points_m: points.clone(),
+            };
+            let out = update(
+                &params,
+                &mut state,
+                TrackerInput {
+                    now,
+                    odom: Some(Odometry {
+                        stamp: now,
+                        pose: Pose2::new(
+                            ref_now.position_m.x,
+                            ref_now.position_m.y,
+                            v.y.atan2(v.x),
+                        ),
+                        speed_mps: v.length(),
+                        yaw_rate_radps: 0.0,
+                    }),
+                    // Resent every 0.5 s, as the planner replans: never stale.
+                    trajectory: send.then(|| traj.clone()),
+                    obstacles: Some(&obs),
+                },
+            );
+            t += dt;
+            if t > 15.0 {
+                t = 3.0;
+                cycle = 0;
+                state = TrackerState::new();
+            }
+            black_box(out.cmd_vel)
+        })
+    });
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);

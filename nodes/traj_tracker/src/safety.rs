@@ -1,0 +1,290 @@
+//! Obstacle stop zone: the footprint swept along the commanded motion, plus the authors'
+//! near-field cone. Geometry only; the latch and the braking live in the tracker.
+//!
+//! The zone is the set of points the (laterally inflated) footprint covers while `base_link`
+//! travels `zone_length_m` along the arc of the command's curvature, forwards or backwards as
+//! the command goes, where
+//! `zone_length_m = zone_base_m + v (reaction_time_s + scan_age_s) + v^2 / (2 brake_decel)`:
+//! the distance covered before the brake acts, while the obstacle points age, and while
+//! braking. A diff-drive base turning on the spot sweeps its footprint through the angle it
+//! turns in the same time instead.
+
+use crate::params::SafetyParams;
+use swan_common::{DVec2, Footprint, Pose2};
+
+/// Spacing of the poses along the swept path, m. Far below the footprint's length, so the
+/// union of rectangles has no gaps an obstacle point could fall through.
+const SWEEP_STEP_M: f64 = 0.05;
+/// Angular spacing of the poses of an on-the-spot turn, rad.
+const SWEEP_STEP_RAD: f64 = 0.05;
+/// Below this |speed| (m/s) a command counts as no translation.
+const STANDSTILL_MPS: f64 = 1e-3;
+/// Below this |yaw rate| (rad/s) an on-the-spot command counts as no rotation.
+const NO_TURN_RADPS: f64 = 1e-3;
+
+/// The motion to check: the command the tracker is about to send.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ZoneMotion {
+    /// Signed speed, m/s.
+    pub speed_mps: f64,
+    /// Signed curvature of the path, 1/m (for translation).
+    pub curvature_1pm: f64,
+    /// Yaw rate, rad/s (used only when not translating: on-the-spot turns).
+    pub yaw_rate_radps: f64,
+}
+
+/// The nearest point that violates the zone.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ZoneHit {
+    /// The point in `base_link`, m.
+    pub point_m: DVec2,
+    /// Its distance from the footprint (0 inside), m.
+    pub distance_m: f64,
+    /// Length of the zone that was checked, m.
+    pub zone_length_m: f64,
+    /// Whether the near-field cone (rather than the swept footprint) caught it.
+    pub by_cone: bool,
+}
+
+/// Zone length for speed `speed_mps` and obstacle points `scan_age_s` old, m.
+pub fn zone_length_m(params: &SafetyParams, speed_mps: f64, scan_age_s: f64) -> f64 {
+    let v = speed_mps.abs();
+    params.zone_base_m
+        + v * (params.reaction_time_s + scan_age_s.max(0.0))
+        + v * v / (2.0 * params.brake_decel_mps2)
+}
+
+/// Pose of `base_link` after travelling arc length `s` (signed) at curvature `kappa`.
+fn arc_pose(s: f64, kappa: f64) -> Pose2 {
+    let th = s * kappa;
+    if th.abs() < 1e-9 {
+        Pose2::new(s, 0.0, th)
+    } else {
+        Pose2::new(th.sin() / kappa, (1.0 - th.cos()) / kappa, th)
+    }
+}
+
+/// Checks `points` (in `base_link`) against the zone of `motion`; returns the nearest hit.
+pub fn check(
+    params: &SafetyParams,
+    motion: &ZoneMotion,
+    scan_age_s: f64,
+    points: &[DVec2],
+) -> Option<ZoneHit> {
+    let fp = params.footprint;
+    let inflated = Footprint {
+        front_m: fp.front_m,
+        rear_m: fp.rear_m,
+        width_m: fp.width_m + 2.0 * params.lateral_margin_m,
+    };
+    let translating = motion.speed_mps.abs() > STANDSTILL_MPS;
+    let rotating = motion.yaw_rate_radps.abs() > NO_TURN_RADPS;
+    if !translating && !rotating {
+        return None;
+    }
+    let len = zone_length_m(params, motion.speed_mps, scan_age_s);
+
+    // Poses of the sweep.
+    let mut poses: Vec<Pose2> = Vec::new();
+    if translating {
+        let dir = motion.speed_mps.signum();
+        let steps = (len / SWEEP_STEP_M).ceil().max(1.0) as usize;
+        // Beyond half a circle the arc comes back on itself; the rest adds nothing useful.
+        let kappa = motion.curvature_1pm;
+        let max_s = if kappa.abs() > 1e-9 {
+            len.min(std::f64::consts::PI / kappa.abs())
+        } else {
+            len
+        };
+        for i in 0..=steps {
+            let s = (i as f64 / steps as f64) * max_s;
+            poses.push(arc_pose(dir * s, kappa));
+        }
+    } else {
+        // Turning on the spot: the angle turned before the base stops, with the zone's base
+        // length converted to an angle at the footprint's farthest corner.
+        let reach = fp
+            .corners()
+            .iter()
+            .map(|c| c.length())
+            .fold(0.0f64, f64::max)
+            .max(1e-3);
+        let w = motion.yaw_rate_radps;
+        let angle = params.zone_base_m / reach
+            + w.abs() * (params.reaction_time_s + scan_age_s.max(0.0))
+            + w * w / (2.0 * params.brake_decel_mps2 / reach);
+        let steps = (angle / SWEEP_STEP_RAD).ceil().max(1.0) as usize;
+        for i in 0..=steps {
+            poses.push(Pose2::new(
+                0.0,
+                0.0,
+                w.signum() * angle * i as f64 / steps as f64,
+            ));
+        }
+    }
+
+    // Anything farther than this from base_link cannot be in the sweep.
+    let reach = len + fp.front_m.max(fp.rear_m) + inflated.width_m;
+    let mut best: Option<ZoneHit> = None;
+    let mut consider = |hit: ZoneHit| {
+        if best.is_none_or(|b| hit.distance_m < b.distance_m) {
+            best = Some(hit);
+        }
+    };
+    let cone_apex = if motion.speed_mps >= 0.0 {
+        DVec2::new(fp.front_m, 0.0)
+    } else {
+        DVec2::new(-fp.rear_m, 0.0)
+    };
+    let cone_axis = if motion.speed_mps >= 0.0 {
+        DVec2::X
+    } else {
+        -DVec2::X
+    };
+    for &p in points {
+        if translating && params.cone_range_m > 0.0 {
+            let d = p - cone_apex;
+            let r = d.length();
+            if r <= params.cone_range_m && cone_axis.angle_to(d).abs() <= params.cone_half_angle_rad
+            {
+                consider(ZoneHit {
+                    point_m: p,
+                    distance_m: fp.signed_distance(p).max(0.0),
+                    zone_length_m: len,
+                    by_cone: true,
+                });
+                continue;
+            }
+        }
+        if p.length() > reach {
+            continue;
+        }
+        if poses
+            .iter()
+            .any(|pose| inflated.contains(pose.inverse_transform_point(p)))
+        {
+            consider(ZoneHit {
+                point_m: p,
+                distance_m: fp.signed_distance(p).max(0.0),
+                zone_length_m: len,
+                by_cone: false,
+            });
+        }
+    }
+    best
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    fn params() -> SafetyParams {
+        SafetyParams {
+            cone_range_m: 0.0,
+            ..SafetyParams::default()
+        }
+    }
+
+    fn forward(v: f64, kappa: f64) -> ZoneMotion {
+        ZoneMotion {
+            speed_mps: v,
+            curvature_1pm: kappa,
+            yaw_rate_radps: v * kappa,
+        }
+    }
+
+    #[test]
+    fn zone_grows_with_speed() {
+        let p = params();
+        let l0 = zone_length_m(&p, 0.0, 0.0);
+        let l1 = zone_length_m(&p, 1.0, 0.0);
+        assert!((l0 - p.zone_base_m).abs() < 1e-12);
+        let expect = p.zone_base_m + p.reaction_time_s + 1.0 / (2.0 * p.brake_decel_mps2);
+        assert!((l1 - expect).abs() < 1e-12);
+        assert!(zone_length_m(&p, 1.0, 0.2) > l1);
+    }
+
+    #[test]
+    fn straight_ahead_inside_and_outside() {
+        let p = params();
+        let len = zone_length_m(&p, 1.0, 0.0);
+        let front = p.footprint.front_m;
+        let ahead = DVec2::new(front + len - 0.05, 0.0);
+        let beyond = DVec2::new(front + len + 0.1, 0.0);
+        let beside = DVec2::new(
+            front + 0.2,
+            0.5 * p.footprint.width_m + p.lateral_margin_m + 0.05,
+        );
+        let behind = DVec2::new(-p.footprint.rear_m - 0.1, 0.0);
+        let m = forward(1.0, 0.0);
+        assert!(check(&p, &m, 0.0, &[ahead]).is_some());
+        assert!(check(&p, &m, 0.0, &[beyond, beside, behind]).is_none());
+        // Reversing checks behind instead.
+        let back = forward(-0.3, 0.0);
+        assert!(check(&p, &back, 0.0, &[behind]).is_some());
+        assert!(check(&p, &back, 0.0, &[ahead]).is_none());
+        // Standing still checks nothing.
+        assert!(check(&p, &forward(0.0, 0.0), 0.0, &[ahead]).is_none());
+    }
+
+    #[test]
+    fn turning_zone_follows_the_arc() {
+        let p = params();
+        let kappa = 1.0;
+        // A point on the left arc 0.6 m past the bumper is hit; straight ahead at the same
+        // distance, outside the arc's band, is not.
+        let on_arc = arc_pose(p.footprint.front_m + 0.4, kappa).position();
+        let straight = DVec2::new(p.footprint.front_m + 1.0, -0.6);
+        let m = forward(1.0, kappa);
+        assert!(check(&p, &m, 0.0, &[on_arc]).is_some());
+        assert!(check(&p, &m, 0.0, &[straight]).is_none());
+    }
+
+    #[test]
+    fn cone_catches_near_points_ahead() {
+        let p = SafetyParams::default();
+        let near = DVec2::new(p.footprint.front_m + 0.7, 0.1);
+        // Lateral, outside the swept band but inside the cone? No: outside both.
+        let wide = DVec2::new(p.footprint.front_m + 0.3, 0.8);
+        let hit = check(&p, &forward(0.05, 0.0), 0.0, &[near, wide]).expect("cone hit");
+        assert!(hit.by_cone);
+        assert_eq!(hit.point_m, near);
+    }
+
+    #[test]
+    fn on_the_spot_turn_sweeps_corners() {
+        let p = params();
+        // Just outside the front-left corner in the direction of a left turn.
+        let c = p.footprint.corners()[0];
+        let rotated = Pose2::new(0.0, 0.0, 0.15).transform_point(c);
+        let m = ZoneMotion {
+            speed_mps: 0.0,
+            curvature_1pm: 0.0,
+            yaw_rate_radps: 1.0,
+        };
+        assert!(check(&p, &m, 0.0, &[rotated]).is_some());
+        assert!(check(&p, &m, 0.0, &[DVec2::new(3.0, 0.0)]).is_none());
+    }
+
+    proptest! {
+        /// Any point inside the current footprint stops a moving robot, whatever the motion.
+        #[test]
+        fn footprint_points_always_hit(x in -0.19..0.84f64, y in -0.34..0.34f64,
+                                        v in 0.01..1.5f64, kappa in -1.0..1.0f64, rev in any::<bool>()) {
+            let p = params();
+            let v = if rev { -v } else { v };
+            prop_assert!(check(&p, &forward(v, kappa), 0.0, &[DVec2::new(x, y)]).is_some());
+        }
+
+        /// The zone is monotone in speed: what stops a slow robot also stops a faster one.
+        #[test]
+        fn faster_never_checks_less(x in 0.8..3.0f64, y in -0.6..0.6f64, v in 0.0..1.4f64, dv in 0.0..0.5f64) {
+            let p = params();
+            let pt = [DVec2::new(x, y)];
+            if check(&p, &forward(v + 1e-2, 0.0), 0.0, &pt).is_some() {
+                prop_assert!(check(&p, &forward(v + 1e-2 + dv, 0.0), 0.0, &pt).is_some());
+            }
+        }
+    }
+}
