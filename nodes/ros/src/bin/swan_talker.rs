@@ -1,0 +1,145 @@
+//! Publishes a synthetic 1080-beam `sensor_msgs/LaserScan` (a room with a person walking
+//! across it) on `/scan` at 10 Hz of ROS time: something to see on the wire before the
+//! simulator exists, and the peer of the DDS tests and benchmarks.
+//!
+//! `swan_talker --ros-args --params-file talker.yaml -p rate_hz:=20 -r scan:=/scan_front`
+
+use anyhow::Context as _;
+use serde::{Deserialize, Serialize};
+use swan_common::params::{NodeParams, Violation, check_positive, check_range, check_range_int};
+use swan_msgs::sensor_msgs::LaserScan;
+use swan_ros::synthetic::RoomLidar;
+use swan_ros::{Qos, convert};
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+struct TalkerParams {
+    /// Topic to publish on (relative names resolve in the node's namespace; `-r` remaps apply).
+    topic: String,
+    /// `header.frame_id` of the scans.
+    frame_id: String,
+    /// Scans per second of ROS time (follows `/clock` with `use_sim_time`), Hz.
+    rate_hz: f64,
+    /// Beams per scan.
+    beams: i64,
+    /// Field of view, centred on the lidar's x axis, rad.
+    fov_rad: f64,
+    /// Shortest range the lidar reports, m.
+    range_min_m: f64,
+    /// Longest range; farther beams read +inf, m.
+    range_max_m: f64,
+    /// Room extent along the lidar's x axis (the lidar is at the centre), m.
+    room_length_m: f64,
+    /// Room extent along the lidar's y axis, m.
+    room_width_m: f64,
+    /// Walking speed of the person crossing the room, m/s.
+    person_speed_mps: f64,
+    /// QoS preset: `sensor_data`, `reliable` or `latched`.
+    qos: String,
+    /// Scans to publish before going quiet (the node stays up, e.g. for latched late
+    /// joiners); 0 publishes until shut down.
+    max_count: i64,
+}
+
+impl Default for TalkerParams {
+    fn default() -> Self {
+        Self {
+            topic: "scan".into(),
+            frame_id: "laser_front".into(),
+            rate_hz: 10.0,
+            beams: 1080,
+            fov_rad: 270f64.to_radians(),
+            range_min_m: 0.05,
+            range_max_m: 30.0,
+            room_length_m: 10.0,
+            room_width_m: 6.0,
+            person_speed_mps: 0.8,
+            qos: "sensor_data".into(),
+            max_count: 0,
+        }
+    }
+}
+
+impl NodeParams for TalkerParams {
+    fn validate(&self) -> Result<(), Violation> {
+        if self.topic.is_empty() {
+            return Err(Violation::new("topic", "\"\"", "a topic name"));
+        }
+        check_range("rate_hz", self.rate_hz, 0.01, 1000.0)?;
+        check_range_int("beams", self.beams, 1, 100_000)?;
+        check_range("fov_rad", self.fov_rad, 0.0, std::f64::consts::TAU)?;
+        check_range("range_min_m", self.range_min_m, 0.0, 1000.0)?;
+        check_range("range_max_m", self.range_max_m, self.range_min_m, 1000.0)?;
+        check_positive("room_length_m", self.room_length_m)?;
+        check_positive("room_width_m", self.room_width_m)?;
+        check_range("person_speed_mps", self.person_speed_mps, 0.0, 10.0)?;
+        if Qos::from_name(&self.qos).is_none() {
+            return Err(Violation::new("qos", &self.qos, Qos::NAMES));
+        }
+        check_range_int("max_count", self.max_count, 0, i64::MAX)
+    }
+}
+
+fn main() -> anyhow::Result<()> {
+    let (ctx, p) = swan_ros::init::<TalkerParams>("swan_talker")?;
+    if let Some(extra) = ctx.program_args().first() {
+        anyhow::bail!("unexpected argument `{extra}` (settings are params: -p name:=value)");
+    }
+    let qos = Qos::from_name(&p.qos).context("qos was validated")?;
+    let lidar = RoomLidar {
+        frame_id: p.frame_id.clone(),
+        beams: usize::try_from(p.beams).context("beams was validated")?,
+        fov_rad: p.fov_rad,
+        range_min_m: p.range_min_m,
+        range_max_m: p.range_max_m,
+        room_length_m: p.room_length_m,
+        room_width_m: p.room_width_m,
+        person_radius_m: 0.25,
+        person_speed_mps: p.person_speed_mps,
+        scan_time_s: 1.0 / p.rate_hz,
+    };
+    ctx.run(|node| async move {
+        let publisher = node.publisher::<LaserScan>(&p.topic, qos)?;
+        let mut rate = node.clock().rate(p.rate_hz)?;
+        let shutdown = node.shutdown().clone();
+        log::info!(
+            "publishing {} beams on {} at {} Hz ({} time, {})",
+            lidar.beams,
+            publisher.topic(),
+            p.rate_hz,
+            if node.clock().is_simulated() {
+                "simulated"
+            } else {
+                "system"
+            },
+            p.qos,
+        );
+        let mut count: i64 = 0;
+        loop {
+            let tick = tokio::select! {
+                _ = shutdown.wait() => break,
+                tick = rate.tick() => tick,
+            };
+            if tick.jumped_back {
+                log::info!("time jumped back to {:.3} s", tick.now.as_secs_f64());
+            }
+            let msg = convert::scan_to_msg(&lidar.scan(tick.now));
+            if let Err(e) = publisher.publish(msg).await {
+                log::warn!("{e}");
+                continue;
+            }
+            count += 1;
+            log::debug!("published scan {count} stamp {}", tick.now.nanos);
+            if p.max_count > 0 && count >= p.max_count {
+                log::info!(
+                    "published {count} scans, last stamp {}; staying up until shut down",
+                    tick.now.nanos
+                );
+                shutdown.wait().await;
+                break;
+            }
+        }
+        drop(publisher);
+        Ok(())
+    })
+}

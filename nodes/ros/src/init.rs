@@ -1,0 +1,213 @@
+//! The one call a node binary makes first: command line, params, logging, `--check-params`.
+
+use crate::node::{Node, NodeBuilder, RosError};
+use std::io::Write;
+use swan_common::params::{self, NodeParams, ParamError};
+use swan_common::ros_args::{RosArgs, RosArgsError};
+
+/// Program flag: validate the params, print `OK` or the error, exit 0 or 2; no network.
+pub const CHECK_PARAMS: &str = "--check-params";
+/// Program flag: print the effective params as a ROS 2 params file, exit 0; no network.
+pub const DUMP_PARAMS: &str = "--dump-params";
+
+/// Exit status of `--check-params`/`--dump-params` when the params are invalid.
+pub const EXIT_BAD_PARAMS: i32 = 2;
+
+#[derive(Debug, thiserror::Error)]
+pub enum InitError {
+    #[error("bad ROS arguments: {0}")]
+    Args(#[from] RosArgsError),
+    #[error("node `{node}`: {source}")]
+    Params {
+        node: String,
+        #[source]
+        source: Box<ParamError>,
+    },
+    #[error(transparent)]
+    LogLevel(#[from] crate::logger::LogLevelError),
+}
+
+/// Who the node is and how it was started, before it touches the network.
+#[derive(Debug, Clone)]
+pub struct NodeContext {
+    /// Node name after `-r __node:=`.
+    pub name: String,
+    /// Namespace after `-r __ns:=`, `/` for none.
+    pub namespace: String,
+    pub use_sim_time: bool,
+    /// The parsed ROS arguments (remaps apply to every topic the node names).
+    pub ros_args: RosArgs,
+}
+
+/// What [`init_from`] decided.
+#[derive(Debug)]
+// Made once per process; boxing the common variant would buy nothing.
+#[allow(clippy::large_enum_variant)]
+pub enum Startup<P> {
+    /// Go on: the node's context and its validated params.
+    Run(NodeContext, P),
+    /// `--check-params` or `--dump-params` was handled: exit with this status.
+    Exit(i32),
+}
+
+impl NodeContext {
+    /// The program's own arguments (outside `--ros-args`), `--check-params`/`--dump-params` removed.
+    pub fn program_args(&self) -> &[String] {
+        &self.ros_args.program_args
+    }
+
+    /// A builder for this node: name, namespace, remaps, `use_sim_time`, signal handling; the
+    /// DDS domain and interfaces come from the environment.
+    pub fn node_builder(&self) -> NodeBuilder {
+        Node::builder(&self.name)
+            .args(self.ros_args.clone())
+            .namespace(&self.namespace)
+            .use_sim_time(self.use_sim_time)
+            .handle_signals(true)
+    }
+
+    /// Joins the DDS network. Must run inside a tokio runtime.
+    pub fn start(&self) -> Result<Node, RosError> {
+        self.node_builder().build()
+    }
+
+    /// Runs `body` with the started node on a tokio runtime and returns when it does. The node
+    /// (and what `body` made from it) is dropped before this returns, so peers see it leave.
+    pub fn run<F, Fut>(self, body: F) -> anyhow::Result<()>
+    where
+        F: FnOnce(Node) -> Fut,
+        Fut: std::future::Future<Output = anyhow::Result<()>>,
+    {
+        use anyhow::Context as _;
+        // Two workers: one node loop busy computing leaves the other for DDS and /clock.
+        let rt = tokio::runtime::Builder::new_multi_thread()
+            .worker_threads(2)
+            .enable_all()
+            .build()
+            .context("cannot start the tokio runtime")?;
+        let result = rt.block_on(async {
+            let node = self
+                .start()
+                .with_context(|| format!("cannot start node {}", self.fully_qualified_name()))?;
+            body(node).await
+        });
+        // A task stuck in a blocking call must not hold the process after the node is done.
+        rt.shutdown_timeout(std::time::Duration::from_secs(2));
+        result
+    }
+
+    pub fn fully_qualified_name(&self) -> String {
+        swan_common::ros_args::absolutise(&self.namespace, &self.name)
+    }
+}
+
+/// Parses `args` (without the program name), handles `--check-params`/`--dump-params` (writing
+/// to `out`/`err`), loads and validates `P` for node `default_name` (or `__node`), and sets up
+/// logging. Touches no network.
+pub fn init_from<P: NodeParams>(
+    default_name: &str,
+    args: impl IntoIterator<Item = String>,
+    out: &mut dyn Write,
+    err: &mut dyn Write,
+) -> Result<Startup<P>, InitError> {
+    let args: Vec<String> = args.into_iter().collect();
+    let check = args.iter().any(|a| a == CHECK_PARAMS);
+    let dump = args.iter().any(|a| a == DUMP_PARAMS);
+    let quiet_exit = check || dump;
+    let ros_args = match RosArgs::parse(args) {
+        Ok(mut a) => {
+            a.program_args
+                .retain(|x| x != CHECK_PARAMS && x != DUMP_PARAMS);
+            a
+        }
+        Err(e) if quiet_exit => {
+            let _ = writeln!(err, "bad ROS arguments: {e}");
+            return Ok(Startup::Exit(EXIT_BAD_PARAMS));
+        }
+        Err(e) => return Err(e.into()),
+    };
+    let name = ros_args
+        .node_name
+        .clone()
+        .unwrap_or_else(|| default_name.to_string());
+    let namespace = ros_args.namespace.clone().unwrap_or_else(|| "/".into());
+    let level = crate::logger::parse_level(ros_args.log_level.as_deref(), &name)?;
+    let loaded = params::load::<P>(&name, &namespace, &ros_args.params_files, &ros_args.params);
+    let fq = swan_common::ros_args::absolutise(&namespace, &name);
+    if quiet_exit {
+        let loaded = match loaded {
+            Ok(l) => l,
+            Err(e) => {
+                let _ = writeln!(err, "node {fq}: {e}");
+                return Ok(Startup::Exit(EXIT_BAD_PARAMS));
+            }
+        };
+        if dump {
+            match dump_with_runtime_keys(&name, &loaded.params, loaded.use_sim_time) {
+                Ok(text) => {
+                    let _ = write!(out, "{text}");
+                }
+                Err(e) => {
+                    let _ = writeln!(err, "node {fq}: {e}");
+                    return Ok(Startup::Exit(EXIT_BAD_PARAMS));
+                }
+            }
+        } else {
+            let _ = writeln!(out, "OK: parameters of node {fq} are valid");
+        }
+        return Ok(Startup::Exit(0));
+    }
+    let loaded = loaded.map_err(|source| InitError::Params {
+        node: fq,
+        source: Box::new(source),
+    })?;
+    crate::logger::init(&name, level);
+    Ok(Startup::Run(
+        NodeContext {
+            name,
+            namespace,
+            use_sim_time: loaded.use_sim_time,
+            ros_args,
+        },
+        loaded.params,
+    ))
+}
+
+/// [`init_from`] on the process's own arguments and stdout/stderr. For `--check-params` and
+/// `--dump-params` it exits the process (0, or 2 for invalid params).
+pub fn init<P: NodeParams>(default_name: &str) -> Result<(NodeContext, P), InitError> {
+    let mut out = std::io::stdout();
+    let mut err = std::io::stderr();
+    match init_from::<P>(default_name, std::env::args().skip(1), &mut out, &mut err)? {
+        Startup::Run(ctx, p) => Ok((ctx, p)),
+        Startup::Exit(code) => {
+            let _ = out.flush();
+            std::process::exit(code)
+        }
+    }
+}
+
+/// The params file for `node`, with `use_sim_time` (which every node accepts) beside the struct's keys.
+fn dump_with_runtime_keys<P: NodeParams>(
+    node: &str,
+    p: &P,
+    use_sim_time: bool,
+) -> Result<String, ParamError> {
+    let text = params::dump_yaml(node, p)?;
+    let mut doc: serde_yaml_ng::Value =
+        serde_yaml_ng::from_str(&text).map_err(|e| ParamError::Structure {
+            node: node.to_string(),
+            message: e.to_string(),
+        })?;
+    if let Some(m) = doc
+        .get_mut(node)
+        .and_then(|n| n.get_mut("ros__parameters"))
+        .and_then(|p| p.as_mapping_mut())
+    {
+        m.insert("use_sim_time".into(), use_sim_time.into());
+    }
+    serde_yaml_ng::to_string(&doc).map_err(|e| ParamError::Structure {
+        node: node.to_string(),
+        message: e.to_string(),
+    })
+}
