@@ -51,7 +51,10 @@ fn bench(c: &mut Criterion) {
     w.close().expect("close");
 
     let mut reader = BagReader::open(&bag).expect("open");
-    let bytes: usize = reader.messages(&Filter::all()).map(|m| m.data().len()).sum();
+    let bytes: usize = reader
+        .messages(&Filter::all())
+        .map(|m| m.data().len())
+        .sum();
     let mut group = c.benchmark_group("read_decode");
     group.throughput(Throughput::Bytes(bytes as u64));
     group.sample_size(10);

@@ -328,7 +328,8 @@ impl McapFile {
             let Ok(prefix) = read_at(&self.file, pos, RECORD_PREFIX) else {
                 break;
             };
-            if prefix.as_slice() == &MAGIC[..RECORD_PREFIX as usize] {
+            if prefix.get(..MAGIC.len()) == Some(MAGIC.as_slice()) {
+                // The end magic of a closed file whose summary could not be used.
                 break;
             }
             let opcode = prefix[0];
@@ -415,16 +416,14 @@ impl McapFile {
                         ),
                     }
                 }
-                op::CHUNK => {
-                    if !self.scan_chunk(pos, len, report) {
-                        // An inconsistent chunk header means its length cannot be trusted
-                        // either: look for the next real chunk instead of jumping.
-                        if let Some(n) = self.resync(pos + 1) {
-                            pos = n;
-                            continue;
-                        }
-                        break;
+                // An inconsistent chunk header means its length cannot be trusted either:
+                // look for the next real chunk instead of jumping.
+                op::CHUNK if !self.scan_chunk(pos, len, report) => {
+                    if let Some(n) = self.resync(pos + 1) {
+                        pos = n;
+                        continue;
                     }
+                    break;
                 }
                 op::FOOTER | op::DATA_END => break,
                 _ => {}
@@ -509,7 +508,10 @@ impl McapFile {
                     .checked_add(RECORD_PREFIX)
                     .and_then(|b| b.checked_add(len))
                     .is_some_and(|e| e <= self.size);
-                if known && consistent && fits && h.uncompressed_size <= self.options.max_record_bytes
+                if known
+                    && consistent
+                    && fits
+                    && h.uncompressed_size <= self.options.max_record_bytes
                 {
                     return Some(start);
                 }
@@ -523,7 +525,11 @@ impl McapFile {
     }
 
     /// Loads and decodes a block. Problems are reported; `None` if nothing could be read.
-    pub(crate) fn load(&mut self, kind: &BlockKind, report: &mut ReadReport) -> Option<LoadedBlock> {
+    pub(crate) fn load(
+        &mut self,
+        kind: &BlockKind,
+        report: &mut ReadReport,
+    ) -> Option<LoadedBlock> {
         match *kind {
             BlockKind::Chunk { offset, len } => {
                 if self.bad_chunks.contains(&offset) {
@@ -538,7 +544,12 @@ impl McapFile {
         }
     }
 
-    fn load_chunk(&mut self, offset: u64, len: u64, report: &mut ReadReport) -> Option<LoadedBlock> {
+    fn load_chunk(
+        &mut self,
+        offset: u64,
+        len: u64,
+        report: &mut ReadReport,
+    ) -> Option<LoadedBlock> {
         let path = self.path.clone();
         let whole = RECORD_PREFIX + len;
         let bad = |report: &mut ReadReport, kind| {
@@ -649,10 +660,7 @@ impl McapFile {
                 report,
                 IssueKind::Decompress {
                     compression: h.compression.clone(),
-                    reason: format!(
-                        "{} bytes decompressed, header says {expected}",
-                        data.len()
-                    ),
+                    reason: format!("{} bytes decompressed, header says {expected}", data.len()),
                 },
             );
         }
@@ -673,7 +681,12 @@ impl McapFile {
     }
 
     /// Splits decoded records into messages, learning schemas and channels on the way.
-    fn decode_records(&mut self, data: Vec<u8>, origin: u64, report: &mut ReadReport) -> LoadedBlock {
+    fn decode_records(
+        &mut self,
+        data: Vec<u8>,
+        origin: u64,
+        report: &mut ReadReport,
+    ) -> LoadedBlock {
         let path = self.path.clone();
         let (records, bad) = parse::records(&data);
         let mut messages = Vec::with_capacity(records.len());

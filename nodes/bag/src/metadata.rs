@@ -207,7 +207,10 @@ rosbag2_bagfile_information:
         assert_eq!(m.relative_file_paths, vec!["run_0.mcap"]);
         let t = &m.topics_with_message_count[0];
         assert_eq!(t.topic_metadata.type_name, "sensor_msgs/msg/LaserScan");
-        assert_eq!(t.topic_metadata.offered_qos_profiles, vec![QosProfile::sensor_data()]);
+        assert_eq!(
+            t.topic_metadata.offered_qos_profiles,
+            vec![QosProfile::sensor_data()]
+        );
         assert_eq!(t.message_count, 20);
         let back = BagMetadata::from_yaml(&m.to_yaml().expect("renders")).expect("re-parses");
         assert_eq!(back, m);
@@ -220,7 +223,9 @@ rosbag2_bagfile_information:
             "        offered_qos_profiles: \"- history: 1\\n  depth: 5\\n  reliability: 2\\n  durability: 2\\n  deadline:\\n    sec: 0\\n    nsec: 0\\n  lifespan:\\n    sec: 0\\n    nsec: 0\\n  liveliness: 1\\n  liveliness_lease_duration:\\n    sec: 0\\n    nsec: 0\\n  avoid_ros_namespace_conventions: false\"\n        unused_old_list:\n          - history: keep_last",
         );
         let m = BagMetadata::from_yaml(&v8).expect("parses v8");
-        let q = &m.topics_with_message_count[0].topic_metadata.offered_qos_profiles;
+        let q = &m.topics_with_message_count[0]
+            .topic_metadata
+            .offered_qos_profiles;
         assert_eq!(q.len(), 1);
         assert_eq!(q[0].reliability, crate::qos::Reliability::BestEffort);
         assert_eq!(q[0].deadline, crate::qos::QosDuration::UNSPECIFIED);

@@ -238,9 +238,13 @@ pub(crate) fn statistics(body: &[u8]) -> Option<StatisticsRecord> {
     })
 }
 
-/// Splits a buffer of records into `(offset, opcode, body)`; the second value is the offset
-/// and reason of the first record that does not fit, if any.
-pub(crate) fn records(buf: &[u8]) -> (Vec<(usize, u8, &[u8])>, Option<(usize, u8, u64)>) {
+/// A record found in a buffer: offset, opcode, body.
+pub(crate) type RawRecord<'a> = (usize, u8, &'a [u8]);
+/// A record that does not fit its buffer: offset, opcode, declared length.
+pub(crate) type Overrun = (usize, u8, u64);
+
+/// Splits a buffer of records; the second value is the first record that does not fit.
+pub(crate) fn records(buf: &[u8]) -> (Vec<RawRecord<'_>>, Option<Overrun>) {
     let mut out = Vec::new();
     let mut c = Cursor::new(buf);
     loop {

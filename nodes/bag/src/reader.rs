@@ -146,7 +146,9 @@ impl BagReader {
         for p in &paths {
             match McapFile::open(p, options, &mut report) {
                 Ok(f) => files.push(f),
-                Err(OpenFailure::Sqlite) => return Err(BagError::Db3NotSupported { path: p.clone() }),
+                Err(OpenFailure::Sqlite) => {
+                    return Err(BagError::Db3NotSupported { path: p.clone() });
+                }
                 Err(OpenFailure::Io(e)) if e.kind() == std::io::ErrorKind::NotFound => {
                     report.push(p, 0, 0, IssueKind::MissingFile)
                 }
@@ -277,7 +279,10 @@ impl BagReader {
 
     /// Paths and sizes of the storage files that could be opened.
     pub fn files(&self) -> Vec<(PathBuf, u64)> {
-        self.files.iter().map(|f| (f.path.clone(), f.size)).collect()
+        self.files
+            .iter()
+            .map(|f| (f.path.clone(), f.size))
+            .collect()
     }
 
     /// The bag's connections, one per topic and type, in order of first appearance.
@@ -303,7 +308,8 @@ impl BagReader {
         for f in &self.files {
             for (id, n) in &f.counts {
                 if let Some(c) = f.channels.get(id) {
-                    *out.entry((c.topic.clone(), c.type_name.clone())).or_default() += n;
+                    *out.entry((c.topic.clone(), c.type_name.clone()))
+                        .or_default() += n;
                 }
             }
         }
@@ -473,9 +479,10 @@ impl Iterator for Messages<'_> {
 
     fn next(&mut self) -> Option<Message> {
         loop {
-            let next_start = self.blocks.get(self.next_block).map(|(_, b)| {
-                if b.start <= b.end { b.start } else { 0 }
-            });
+            let next_start = self
+                .blocks
+                .get(self.next_block)
+                .map(|(_, b)| if b.start <= b.end { b.start } else { 0 });
             let top = self.heap.peek().map(|p| p.0.key.0);
             match (top, next_start) {
                 (Some(t), Some(s)) if t < s => break,

@@ -19,7 +19,9 @@ pub enum IssueKind {
     NoSummary,
     #[error("summary section unreadable ({reason}); file was scanned")]
     SummaryUnreadable { reason: String },
-    #[error("record (opcode {opcode:#04x}) declares {declared} bytes but only {available} remain: file truncated")]
+    #[error(
+        "record (opcode {opcode:#04x}) declares {declared} bytes but only {available} remain: file truncated"
+    )]
     TruncatedRecord {
         opcode: u8,
         declared: u64,
@@ -54,7 +56,13 @@ pub struct Issue {
 
 impl fmt::Display for Issue {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(f, "{} @ {}: {}", self.file.display(), self.offset, self.kind)?;
+        write!(
+            f,
+            "{} @ {}: {}",
+            self.file.display(),
+            self.offset,
+            self.kind
+        )?;
         if self.skipped_bytes > 0 {
             write!(f, " ({} bytes skipped)", self.skipped_bytes)?;
         }

@@ -35,7 +35,9 @@ const MESSAGE_RECORD_OVERHEAD: u64 = 1 + 8 + 2 + 4 + 8 + 8;
 pub enum ChunkCompression {
     None,
     /// zstd; `level` 0 is zstd's default (3). Levels 1..=19.
-    Zstd { level: u32 },
+    Zstd {
+        level: u32,
+    },
 }
 
 /// How the writer chunks, compresses, splits and syncs. Defaults suit a delivery robot's
@@ -435,13 +437,10 @@ impl BagWriter {
         file.chunk_bytes = 0;
         file.chunk_first_ns = None;
         let path = file.path.clone();
-        let mut r = file
-            .mcap
-            .flush()
-            .map_err(|source| BagError::Mcap {
-                path: path.clone(),
-                source,
-            });
+        let mut r = file.mcap.flush().map_err(|source| BagError::Mcap {
+            path: path.clone(),
+            source,
+        });
         if r.is_ok() && self.options.sync_chunks {
             r = file.handle.sync_data().map_err(BagError::io(&path));
         }

@@ -30,10 +30,18 @@ fn check_python_view(list: &[Value], reader: &str, scans: usize, twists: usize, 
     let s = on("/scan");
     let c = on("/cmd_vel");
     let w = on("/widget");
-    assert_eq!((s.len(), c.len(), w.len()), (scans, twists, widgets), "{reader}: counts");
+    assert_eq!(
+        (s.len(), c.len(), w.len()),
+        (scans, twists, widgets),
+        "{reader}: counts"
+    );
     for (i, m) in s.iter().enumerate() {
         assert_eq!(m["type"], "sensor_msgs/msg/LaserScan", "{reader}");
-        assert_eq!(m["log_time"].as_i64(), Some(scan_time(i).nanos), "{reader}: scan {i} time");
+        assert_eq!(
+            m["log_time"].as_i64(),
+            Some(scan_time(i).nanos),
+            "{reader}: scan {i} time"
+        );
         let want = scan(i, 16);
         let ranges: Vec<f32> = m["msg"]["ranges"]
             .as_array()
@@ -50,14 +58,25 @@ fn check_python_view(list: &[Value], reader: &str, scans: usize, twists: usize, 
         );
     }
     for (j, m) in c.iter().enumerate() {
-        assert_eq!(m["msg"]["linear"]["x"].as_f64(), Some(j as f64 / 8.0), "{reader}");
-        assert_eq!(m["msg"]["angular"]["z"].as_f64(), Some(-(j as f64) / 16.0), "{reader}");
+        assert_eq!(
+            m["msg"]["linear"]["x"].as_f64(),
+            Some(j as f64 / 8.0),
+            "{reader}"
+        );
+        assert_eq!(
+            m["msg"]["angular"]["z"].as_f64(),
+            Some(-(j as f64) / 16.0),
+            "{reader}"
+        );
     }
     for (k, m) in w.iter().enumerate() {
         assert_eq!(m["msg"]["name"], format!("w{k}").as_str(), "{reader}");
         assert_eq!(m["msg"]["id"].as_i64(), Some(k as i64), "{reader}");
     }
-    let times: Vec<i64> = list.iter().map(|m| m["log_time"].as_i64().unwrap_or(-1)).collect();
+    let times: Vec<i64> = list
+        .iter()
+        .map(|m| m["log_time"].as_i64().unwrap_or(-1))
+        .collect();
     let mut sorted = times.clone();
     sorted.sort_unstable();
     assert_eq!(times, sorted, "{reader}: not in log-time order");
@@ -121,8 +140,8 @@ fn bags_written_here_read_by_rosbags_and_mcap_ros2() {
         if name != "zstd" {
             assert!(files > 1, "{name}: expected split files, got {files}");
         }
-        let out: Value = serde_json::from_str(&interop(&["read", dir.to_str().expect("utf8")]))
-            .expect("json");
+        let out: Value =
+            serde_json::from_str(&interop(&["read", dir.to_str().expect("utf8")])).expect("json");
         for reader in ["rosbags", "mcap_ros2"] {
             let list = out[reader].as_array().expect("list");
             check_python_view(list, &format!("{name}/{reader}"), 30, 20, 5);
@@ -171,7 +190,11 @@ fn reads_bags_written_by_rosbags() {
             widgets[0].decode::<LaserScan>(),
             Err(BagError::TypeMismatch { .. })
         ));
-        let scan_conn = &msgs.iter().find(|m| m.topic() == "/scan").expect("scan").connection;
+        let scan_conn = &msgs
+            .iter()
+            .find(|m| m.topic() == "/scan")
+            .expect("scan")
+            .connection;
         assert_eq!(scan_conn.qos(), vec![QosProfile::sensor_data()]);
     }
 }
@@ -183,7 +206,10 @@ fn db3_bags_are_a_clear_error() {
     interop(&["write", dir.to_str().expect("utf8"), "sqlite3"]);
     let err = BagReader::open(&dir).expect_err("db3 is not supported");
     assert!(matches!(err, BagError::Db3NotSupported { .. }), "{err}");
-    assert!(err.to_string().contains("db3 storage not supported"), "{err}");
+    assert!(
+        err.to_string().contains("db3 storage not supported"),
+        "{err}"
+    );
     let db3 = std::fs::read_dir(&dir)
         .expect("ls")
         .flatten()
