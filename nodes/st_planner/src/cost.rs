@@ -9,9 +9,11 @@
 //!   car's `tan(max_steer) / wheelbase`;
 //! - `J_yawrate`: `L1(yaw_rate^2 - yaw_rate_th^2)`, `yaw_rate = cross(v, a) / (|v|^2 + eps^2)`
 //!   (the regularised flat-output yaw rate, well defined at standstill);
-//! - `J_s`: `sum_k L1(d_s_th - (D(c_k) - r))` over circles of radius `r` covering the
-//!   footprint, centred at `c_k = p + o_k h` along the heading `h = v / |v|`;
-//! - `J_h`: `sum_people L1(d_h_th - d)`, with `d` the exact signed distance between the footprint
+//! - `J_s`: `mean_k P(D(c_k) - r)` over circles of radius `r` covering the footprint, centred
+//!   at `c_k = p + o_k h` along the heading `h = v / |v|`, with the clearance penalty
+//!   `P(d) = L1(d_th - d) + k_coll L1(d_hard - d)` (the paper's term plus a steeper part near
+//!   overlap);
+//! - `J_h`: `sum_people P(d)`, with `d` the exact signed distance between the footprint
 //!   rectangle (at `p`, heading `h`) and the person's disc moved at constant velocity. The
 //!   disc is the exact shape `swan_common::Person` describes (its radius); the gradient is the
 //!   exact one outside the rectangle and a subgradient on the rectangle's medial axis inside.
@@ -156,6 +158,22 @@ impl FootprintModel {
         let g_centre = gq.x * h + gq.y * perp;
         let g_h = gq.x * w + gq.y * DVec2::new(w.y, -w.x);
         (sd - radius, g_centre, g_h)
+    }
+}
+
+/// The clearance penalty `L1(d_th - d) + k L1(d_hard - d)` as a function of `x = d_th - d`,
+/// with its derivative with respect to `x`. The second part makes (near) overlap much dearer
+/// than a small clearance: with the paper's linear penalty alone, driving straight through a
+/// person quickly (little time in overlap) can cost less than a detour past a wall. Optima of
+/// such exact penalties sit on the kink, so it starts at a small positive clearance `d_hard`.
+#[inline]
+fn clearance_penalty(x: f64, d: f64, eps: f64, k: f64, hard: f64) -> (f64, f64) {
+    let (l, dl) = smoothed_l1(x, eps);
+    if d < hard && k > 0.0 {
+        let (lc, dlc) = smoothed_l1(hard - d, eps);
+        (l + k * lc, dl + k * dlc)
+    } else {
+        (l, dl)
     }
 }
 
@@ -367,6 +385,9 @@ impl<'a> Problem<'a> {
         let fp = &self.footprint;
         let reach = fp.bounding_radius_m + p.d_dynamic_th_m;
         let need_heading = m.static_obstacle || m.dynamic_obstacle;
+        let inv_circles = 1.0 / fp.circle_offsets_m.len().max(1) as f64;
+        let k_coll = p.collision_penalty_factor;
+        let hard = p.hard_clearance_m;
 
         let mut total = 0.0;
         let mut heading = self.start_heading;
@@ -448,11 +469,12 @@ impl<'a> Problem<'a> {
                         for &o in &fp.circle_offsets_m {
                             let cpos = pos + o * h;
                             let (dist, g) = self.field.distance_and_gradient(cpos);
-                            let x = p.d_static_th_m - (dist - fp.circle_radius_m);
+                            let d = dist - fp.circle_radius_m;
+                            let x = p.d_static_th_m - d;
                             if x > 0.0 && dist.is_finite() && g.is_finite() {
-                                let (l, dl) = smoothed_l1(x, eps);
-                                raw += l;
-                                let gcirc = -self.w_static * dl * g;
+                                let (l, dl) = clearance_penalty(x, d, eps, k_coll, hard);
+                                raw += l * inv_circles;
+                                let gcirc = -self.w_static * dl * inv_circles * g;
                                 gp += gcirc;
                                 gh += o * gcirc;
                             }
@@ -473,7 +495,7 @@ impl<'a> Problem<'a> {
                             let (d, g_centre, g_h) = fp.disc_distance(pos, h, cp, person.radius_m);
                             let x = p.d_dynamic_th_m - d;
                             if x > 0.0 {
-                                let (l, dl) = smoothed_l1(x, eps);
+                                let (l, dl) = clearance_penalty(x, d, eps, k_coll, hard);
                                 raw += l;
                                 let s = -self.w_dynamic * dl;
                                 gp -= s * g_centre;

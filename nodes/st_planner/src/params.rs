@@ -30,6 +30,12 @@ pub struct StPlannerParams {
     pub scales: CostScales,
     /// Width of the cubic part of the smoothed L1 penalty, in the penalty's own unit.
     pub smooth_l1_eps: f64,
+    /// Extra slope of the obstacle penalties where the footprint actually overlaps an obstacle
+    /// (`J += k * L1(hard_clearance_m - d)` on top of the paper's `L1(d_th - d)`); 0 gives the
+    /// paper's term alone.
+    pub collision_penalty_factor: f64,
+    /// Clearance below which the steeper obstacle penalty starts, metres.
+    pub hard_clearance_m: f64,
     /// Speed that regularises the flat-output yaw rate and curvature near standstill, m/s:
     /// `yaw_rate = cross(v, a) / (|v|^2 + eps^2)`.
     pub yaw_rate_speed_eps_mps: f64,
@@ -205,6 +211,8 @@ impl Default for StPlannerParams {
             d_dynamic_th_m: 1.0,
             scales: CostScales::default(),
             smooth_l1_eps: 1e-2,
+            collision_penalty_factor: 20.0,
+            hard_clearance_m: 0.1,
             yaw_rate_speed_eps_mps: 0.1,
             heading_speed_eps_mps: 0.05,
             min_start_speed_mps: 0.05,
@@ -254,6 +262,8 @@ impl NodeParams for StPlannerParams {
         check_range("scales.static_obstacle", s.static_obstacle, 0.0, 1e6)?;
         check_range("scales.dynamic_obstacle", s.dynamic_obstacle, 0.0, 1e6)?;
         check_range("smooth_l1_eps", self.smooth_l1_eps, 1e-9, 1.0)?;
+        check_range("collision_penalty_factor", self.collision_penalty_factor, 0.0, 1e4)?;
+        check_range("hard_clearance_m", self.hard_clearance_m, 0.0, 2.0)?;
         check_range("yaw_rate_speed_eps_mps", self.yaw_rate_speed_eps_mps, 1e-4, 1.0)?;
         check_range("heading_speed_eps_mps", self.heading_speed_eps_mps, 1e-4, 1.0)?;
         check_range("min_start_speed_mps", self.min_start_speed_mps, 0.0, 1.0)?;

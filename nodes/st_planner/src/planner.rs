@@ -120,6 +120,7 @@ pub enum FailureReason {
         time_s: f64,
         clearance_m: f64,
         with_person: Option<u64>,
+        position_m: DVec2,
     },
 }
 
@@ -237,17 +238,22 @@ pub struct Collision {
     pub time_s: f64,
     pub clearance_m: f64,
     pub with_person: Option<u64>,
+    /// Where the robot (flat output) is at that time.
+    pub position_m: DVec2,
 }
 
-/// The first time within `[from_s, from_s + horizon_s]` (trajectory-relative) at which the
-/// footprint comes closer than `margin_m` to a person (moved at constant velocity, positions
-/// given at trajectory time `from_s`) or to a static obstacle (through the covering circles).
+/// The first time after `from_s` (trajectory-relative) at which the footprint comes closer
+/// than `replan.collision_margin_m` to a static obstacle (through the covering circles, up to
+/// the trajectory's end) or, within `people_horizon_s`, to a person (moved at constant
+/// velocity from positions given at trajectory time `from_s`). Constant-velocity predictions
+/// are only trusted over the horizon; static obstacles are checked to the end, so a plan that
+/// ends in a wall is never accepted.
 #[allow(clippy::too_many_arguments)]
 pub fn first_collision(
     params: &StPlannerParams,
     trajectory: &PolyTrajectory,
     from_s: f64,
-    horizon_s: f64,
+    people_horizon_s: f64,
     start_heading: DVec2,
     people: &[(u64, MovingDisc)],
     field: &dyn DistanceField,
@@ -255,7 +261,7 @@ pub fn first_collision(
     let fp = FootprintModel::new(params);
     let margin = params.replan.collision_margin_m;
     let dt = params.replan.collision_check_dt_s.max(1e-3);
-    let end = trajectory.duration_s().min(from_s + horizon_s);
+    let end = trajectory.duration_s();
     let mut heading = if start_heading.length() > 0.5 {
         start_heading.normalize()
     } else {
@@ -271,15 +277,18 @@ pub fn first_collision(
         }
         let p = st.position_m;
         let rel = t - from_s;
-        for &(id, person) in people {
-            let c = person.at(rel);
-            let (d, _, _) = fp.disc_distance(p, heading, c, person.radius_m);
-            if d < margin {
-                return Some(Collision {
-                    time_s: rel,
-                    clearance_m: d,
-                    with_person: Some(id),
-                });
+        if rel <= people_horizon_s {
+            for &(id, person) in people {
+                let c = person.at(rel);
+                let (d, _, _) = fp.disc_distance(p, heading, c, person.radius_m);
+                if d < margin {
+                    return Some(Collision {
+                        time_s: rel,
+                        clearance_m: d,
+                        with_person: Some(id),
+                        position_m: p,
+                    });
+                }
             }
         }
         for &o in &fp.circle_offsets_m {
@@ -290,6 +299,7 @@ pub fn first_collision(
                     time_s: rel,
                     clearance_m: d,
                     with_person: None,
+                    position_m: p,
                 });
             }
         }
@@ -536,6 +546,9 @@ impl Planner {
                 trigger(ReplanReason::Periodic);
             }
         }
+        if state.plan.is_none() {
+            reason = Some(ReplanReason::Initial);
+        }
         let Some(reason) = reason else {
             return Self::output(state, status);
         };
@@ -613,6 +626,7 @@ impl Planner {
                             time_s: c.time_s,
                             clearance_m: c.clearance_m,
                             with_person: c.with_person,
+                            position_m: c.position_m,
                         }),
                     }
                 }
@@ -636,13 +650,23 @@ impl Planner {
             result = attempt(wq, wt, *wtail, &mut status);
         }
         if result.is_err() {
-            let Some((wq, wt, reachable)) =
-                Self::cold_guess(params, &input, head, &goal, &mut status)
-            else {
-                return Self::fail(params, state, status, FailureReason::Unreachable, &robot, robot_heading, &people, input.field, now, goal, tail);
+            let Some(guess) = Self::cold_guess(params, &input, head, &goal, &mut status) else {
+                return Self::fail(
+                    params,
+                    state,
+                    status,
+                    FailureReason::Unreachable,
+                    &robot,
+                    robot_heading,
+                    &people,
+                    input.field,
+                    now,
+                    goal,
+                    tail,
+                );
             };
             let mut cold_tail = tail;
-            if let Some(end) = reachable {
+            if let Some(end) = guess.reachable {
                 // The goal cannot be reached: stop at the reachable point nearest to it.
                 cold_tail = BoundaryState {
                     position_m: end,
@@ -650,7 +674,35 @@ impl Planner {
                     acceleration_mps2: DVec2::ZERO,
                 };
             }
-            let cold = attempt(&wq, &wt, cold_tail, &mut status);
+            let timed = |points: &[DVec2]| {
+                front_end::initial_guess(params, points, guess.v_start, guess.v_end)
+            };
+            let (wq, wt) = timed(&guess.points);
+            let mut cold = attempt(&wq, &wt, cold_tail, &mut status);
+            if let Err(FailureReason::InCollision {
+                with_person: Some(_),
+                position_m,
+                ..
+            }) = cold
+            {
+                // Enough to pass beside a person of 0.3 m radius; the optimiser widens it as needed.
+                let offset = 0.5 * params.footprint.width_m + 0.6;
+                let mut best: Option<Solution> = None;
+                for pts in detours(&guess.points, position_m, offset) {
+                    let (dq, dt) = timed(&pts);
+                    if let Ok(sol) = attempt(&dq, &dt, cold_tail, &mut status) {
+                        if best.as_ref().is_none_or(|b| sol.cost < b.cost) {
+                            best = Some(sol);
+                        }
+                    }
+                }
+                if let Some(sol) = best {
+                    status.terms = sol.terms;
+                    status.cost = sol.cost;
+                    status.solver_stop = Some(sol.stop);
+                    cold = Ok(sol);
+                }
+            }
             if cold.is_ok() || warm.is_none() {
                 result = cold;
             }
@@ -752,7 +804,7 @@ impl Planner {
         head: BoundaryState,
         goal: &Goal,
         status: &mut PlannerStatus,
-    ) -> Option<(Vec<DVec2>, Vec<f64>, Option<DVec2>)> {
+    ) -> Option<ColdGuess> {
         let start = head.position_m;
         let mut points = vec![start, goal.position_m];
         let mut reachable = None;
@@ -766,8 +818,11 @@ impl Planner {
                             if (end - goal.position_m).length() > 1e-9 {
                                 pts.push(goal.position_m);
                             }
-                        } else if (end - start).length() > params.replan.goal_tolerance_m {
-                            reachable = Some(end);
+                        } else if let Some(cut) = pull_back(&pts, params.footprint.front_m) {
+                            // A* plans the flat output (rear axle) with a half-width margin;
+                            // stopping there would leave the front overhang in the obstacle.
+                            pts = cut;
+                            reachable = pts.last().copied();
                         } else {
                             // Nowhere to go: the caller brakes rather than drive into the obstacle.
                             return None;
@@ -781,9 +836,69 @@ impl Planner {
             }
         }
         let v_end = if reachable.is_some() { 0.0 } else { goal.speed_mps };
-        let (q, t) = front_end::initial_guess(params, &points, head.velocity_mps.length(), v_end);
-        Some((q, t, reachable))
+        Some(ColdGuess {
+            points,
+            v_start: head.velocity_mps.length(),
+            v_end,
+            reachable,
+        })
     }
+}
+
+/// The front end's path and speeds for a cold start.
+struct ColdGuess {
+    points: Vec<DVec2>,
+    v_start: f64,
+    v_end: f64,
+    /// Set when the goal is unreachable: the stand-in end point.
+    reachable: Option<DVec2>,
+}
+
+/// The polyline shortened by `by_m` at its end, if enough of it remains to move at all.
+fn pull_back(points: &[DVec2], by_m: f64) -> Option<Vec<DVec2>> {
+    let len = front_end::polyline_length(points);
+    let keep = len - by_m.max(0.0);
+    if keep < 0.1 {
+        return None;
+    }
+    let mut out = vec![points[0]];
+    let mut acc = 0.0;
+    for w in points.windows(2) {
+        let l = (w[1] - w[0]).length();
+        if acc + l >= keep {
+            out.push(w[0] + (w[1] - w[0]) * ((keep - acc) / l.max(1e-12)));
+            return Some(out);
+        }
+        acc += l;
+        out.push(w[1]);
+    }
+    Some(out)
+}
+
+/// Left and right detours of a path around the point where its optimised trajectory hit a
+/// person: the initial guess that passed through the person is a saddle of the objective (by
+/// symmetry the gradient has no sideways component), so the optimiser needs a guess on one side.
+fn detours(points: &[DVec2], at: DVec2, offset_m: f64) -> [Vec<DVec2>; 2] {
+    // Insert the detour vertex at the projection of `at` onto the nearest segment.
+    let mut best = (f64::INFINITY, 0usize, at, DVec2::X);
+    for (i, w) in points.windows(2).enumerate() {
+        let d = w[1] - w[0];
+        let l2 = d.length_squared();
+        let s = if l2 > 0.0 { ((at - w[0]).dot(d) / l2).clamp(0.0, 1.0) } else { 0.0 };
+        let proj = w[0] + d * s;
+        let dist = (proj - at).length();
+        if dist < best.0 {
+            best = (dist, i, proj, d.normalize_or(DVec2::X));
+        }
+    }
+    let (_, seg, proj, dir) = best;
+    let normal = dir.perp();
+    [1.0, -1.0].map(|side| {
+        let mut out = points[..=seg].to_vec();
+        out.push(proj + normal * side * offset_m);
+        out.extend_from_slice(&points[seg + 1..]);
+        out
+    })
 }
 
 /// The previous plan's waypoints and durations with the elapsed time cut off the front.

@@ -1,0 +1,412 @@
+//! Canned scenarios with expected outcomes: a head-on pedestrian in a corridor, a crossing
+//! pedestrian, a narrow door, a dead end; extreme weights; malformed input; the replanning
+//! triggers and fallbacks.
+
+use swan_common::{DVec2, DistanceField, GridMap, Person, PlannerWeights, PolyTrajectory, Pose2, Time};
+use swan_st_planner::cost::MovingDisc;
+use swan_st_planner::fields::{ShapeField, rasterize};
+use swan_st_planner::planner::{PlanSource, first_collision};
+use swan_st_planner::{
+    FailureReason, Goal, Planner, PlannerInput, PlannerState, ReplanReason, RobotState,
+    StPlannerParams,
+};
+
+fn robot_at(x: f64, y: f64, yaw: f64, speed: f64) -> RobotState {
+    RobotState {
+        pose: Pose2::new(x, y, yaw),
+        velocity_mps: DVec2::from_angle(yaw) * speed,
+        acceleration_mps2: DVec2::ZERO,
+    }
+}
+
+fn person(id: u64, x: f64, y: f64, vx: f64, vy: f64) -> Person {
+    Person {
+        id,
+        position_m: DVec2::new(x, y),
+        velocity_mps: DVec2::new(vx, vy),
+        radius_m: 0.3,
+        reliability: 1.0,
+    }
+}
+
+struct World {
+    field: ShapeField,
+    grid: GridMap<i8>,
+    people: Vec<Person>,
+}
+
+impl World {
+    fn new(field: ShapeField, people: Vec<Person>) -> Self {
+        let grid = rasterize(&field, DVec2::new(-3.0, -6.0), 0.1, 180, 120);
+        Self {
+            field,
+            grid,
+            people,
+        }
+    }
+
+    fn input(&self, now: Time, robot: RobotState, goal: Option<Goal>) -> PlannerInput<'_> {
+        PlannerInput {
+            now,
+            robot,
+            goal,
+            people: &self.people,
+            people_stamp: Time::ZERO,
+            field: &self.field,
+            costmap: Some(&self.grid),
+            weights: None,
+        }
+    }
+
+    fn discs_at(&self, t: f64) -> Vec<(u64, MovingDisc)> {
+        self.people
+            .iter()
+            .map(|p| {
+                (
+                    p.id,
+                    MovingDisc {
+                        position_m: p.predict(t),
+                        velocity_mps: p.velocity_mps,
+                        radius_m: p.radius_m,
+                    },
+                )
+            })
+            .collect()
+    }
+}
+
+fn corridor() -> ShapeField {
+    // 3 m wide corridor along x.
+    ShapeField::open()
+        .with_box(DVec2::new(-3.0, 1.5), DVec2::new(15.0, 2.5))
+        .with_box(DVec2::new(-3.0, -2.5), DVec2::new(15.0, -1.5))
+}
+
+/// Follows the plan perfectly at 10 Hz, people walking at constant velocity; returns the
+/// robot's final state, the smallest footprint clearance to people and to walls seen, and the
+/// number of failed replans.
+fn closed_loop(
+    params: &StPlannerParams,
+    world: &World,
+    mut robot: RobotState,
+    goal: Goal,
+    seconds: f64,
+) -> (RobotState, f64, f64, u32, bool) {
+    let mut state = PlannerState::default();
+    let fp = swan_st_planner::cost::FootprintModel::new(params);
+    let mut min_person = f64::INFINITY;
+    let mut min_wall = f64::INFINITY;
+    let mut failures = 0;
+    let mut reached = false;
+    let dt = 0.1;
+    let steps = (seconds / dt) as usize;
+    for k in 0..steps {
+        let now = Time::from_secs_f64(k as f64 * dt);
+        let out = Planner::update(params, &mut state, world.input(now, robot, Some(goal)));
+        if out.status.replan_reason.is_some() && !out.status.success {
+            failures += 1;
+        }
+        if out.status.goal_reached {
+            reached = true;
+            break;
+        }
+        let tr = out.trajectory.expect("a plan or a braking trajectory");
+        let st = tr.eval(now + dt);
+        let yaw = if st.velocity_mps.length() > 0.05 {
+            st.velocity_mps.y.atan2(st.velocity_mps.x)
+        } else {
+            robot.pose.yaw_rad
+        };
+        robot = RobotState {
+            pose: Pose2::new(st.position_m.x, st.position_m.y, yaw),
+            velocity_mps: st.velocity_mps,
+            acceleration_mps2: st.acceleration_mps2,
+        };
+        let t = (k + 1) as f64 * dt;
+        let h = robot.pose.heading();
+        for p in &world.people {
+            let (d, _, _) = fp.disc_distance(robot.pose.position(), h, p.predict(t), p.radius_m);
+            min_person = min_person.min(d);
+        }
+        for c in robot_corners(params, &robot.pose) {
+            min_wall = min_wall.min(world.field.distance_and_gradient(c).0);
+        }
+    }
+    (robot, min_person, min_wall, failures, reached)
+}
+
+fn robot_corners(params: &StPlannerParams, pose: &Pose2) -> Vec<DVec2> {
+    // Corners and edge midpoints of the true rectangle.
+    let c = params.footprint.corners_at(pose);
+    let mut out = c.to_vec();
+    for i in 0..4 {
+        out.push(0.5 * (c[i] + c[(i + 1) % 4]));
+    }
+    out
+}
+
+fn assert_plan_clear(params: &StPlannerParams, world: &World, tr: &PolyTrajectory, heading: DVec2) {
+    tr.validate().expect("valid trajectory");
+    let c = first_collision(params, tr, 0.0, tr.duration_s(), heading, &world.discs_at(0.0), &world.field);
+    assert!(c.is_none(), "plan collides: {c:?}");
+}
+
+#[test]
+fn head_on_pedestrian_in_corridor() {
+    let params = StPlannerParams::default();
+    let world = World::new(corridor(), vec![person(1, 7.0, 0.0, -1.0, 0.0)]);
+    let goal = Goal::stop_at(DVec2::new(10.0, 0.0));
+    let robot = robot_at(0.0, 0.0, 0.0, 0.5);
+    let mut state = PlannerState::default();
+    let out = Planner::update(&params, &mut state, world.input(Time::ZERO, robot, Some(goal)));
+    assert!(out.status.success, "{:?}", out.status);
+    assert_eq!(out.status.replan_reason, Some(ReplanReason::Initial));
+    let tr = out.trajectory.expect("plan");
+    assert_plan_clear(&params, &world, &tr, DVec2::X);
+    let end = tr.eval_rel(tr.duration_s()).position_m;
+    assert!((end - goal.position_m).length() < 1e-6);
+
+    let (last, min_person, min_wall, failures, reached) = closed_loop(&params, &world, robot, goal, 25.0);
+    assert!(reached, "goal not reached, robot at {:?}", last.pose);
+    assert!(min_person > 0.0, "touched the pedestrian: clearance {min_person}");
+    assert!(min_wall > 0.0, "touched the wall: clearance {min_wall}");
+    assert_eq!(failures, 0);
+}
+
+#[test]
+fn crossing_pedestrian() {
+    let params = StPlannerParams::default();
+    // Walks across the robot's straight line, arriving where the robot would be at ~5 s.
+    let world = World::new(ShapeField::open(), vec![person(1, 5.0, -4.5, 0.0, 0.9)]);
+    let goal = Goal::stop_at(DVec2::new(10.0, 0.0));
+    let robot = robot_at(0.0, 0.0, 0.0, 0.5);
+    let (last, min_person, _, failures, reached) = closed_loop(&params, &world, robot, goal, 25.0);
+    assert!(reached, "goal not reached, robot at {:?}", last.pose);
+    assert!(min_person > 0.0, "touched the pedestrian: clearance {min_person}");
+    assert_eq!(failures, 0);
+}
+
+#[test]
+fn narrow_door() {
+    let params = StPlannerParams::default();
+    // A wall at x in [4, 4.3] with a 1.0 m door at y in [-0.2, 0.8]; the robot is 0.6 m wide
+    // and starts off the door's axis.
+    let field = ShapeField::open()
+        .with_box(DVec2::new(4.0, 0.8), DVec2::new(4.3, 6.0))
+        .with_box(DVec2::new(4.0, -6.0), DVec2::new(4.3, -0.2));
+    let world = World::new(field, vec![]);
+    let goal = Goal::stop_at(DVec2::new(8.0, 0.3));
+    let robot = robot_at(0.0, -1.0, 0.0, 0.0);
+    let mut state = PlannerState::default();
+    let out = Planner::update(&params, &mut state, world.input(Time::ZERO, robot, Some(goal)));
+    assert!(out.status.success, "{:?}", out.status);
+    assert_eq!(out.status.front_end_reached_goal, Some(true));
+    assert_plan_clear(&params, &world, &out.trajectory.expect("plan"), DVec2::X);
+    let (last, _, min_wall, _, reached) = closed_loop(&params, &world, robot, goal, 30.0);
+    assert!(reached, "goal not reached, robot at {:?}", last.pose);
+    assert!(min_wall > 0.0, "touched the door frame: clearance {min_wall}");
+}
+
+#[test]
+fn dead_end_stops_short_without_collision() {
+    let params = StPlannerParams::default();
+    // The corridor is closed at x = 6; the goal lies behind the wall.
+    let field = corridor().with_box(DVec2::new(6.0, -2.5), DVec2::new(6.5, 2.5));
+    let world = World::new(field, vec![]);
+    let goal = Goal::stop_at(DVec2::new(9.0, 0.0));
+    let robot = robot_at(0.0, 0.0, 0.0, 0.5);
+    let mut state = PlannerState::default();
+    let out = Planner::update(&params, &mut state, world.input(Time::ZERO, robot, Some(goal)));
+    assert!(out.status.success, "{:?}", out.status);
+    assert_eq!(out.status.front_end_reached_goal, Some(false));
+    let tr = out.trajectory.expect("plan");
+    assert_plan_clear(&params, &world, &tr, DVec2::X);
+    let end = tr.eval_rel(tr.duration_s()).position_m;
+    assert!(end.x < 6.0 - 0.3, "ends at {end}, in or behind the wall");
+    let (last, _, min_wall, _, _) = closed_loop(&params, &world, robot, goal, 20.0);
+    assert!(min_wall > 0.0, "touched the wall: clearance {min_wall}");
+    assert!(last.velocity_mps.length() < 0.05, "still moving at {:?}", last.velocity_mps);
+}
+
+#[test]
+fn extreme_weights_never_nan_or_panic() {
+    let params = StPlannerParams::default();
+    let world = World::new(
+        corridor(),
+        vec![person(1, 6.0, 0.2, -0.8, 0.0), person(2, 4.0, -1.0, 0.0, 0.5)],
+    );
+    let goal = Goal::stop_at(DVec2::new(10.0, 0.0));
+    let robot = robot_at(0.0, 0.0, 0.0, 0.8);
+    for &w in &[0.0, 1e-3, 10.0, 100.0] {
+        let mut sets = vec![PlannerWeights::uniform(w)];
+        for k in 0..5 {
+            let mut a = [1.0; 5];
+            a[k] = w;
+            sets.push(PlannerWeights::from_array(a));
+        }
+        for weights in sets {
+            let mut state = PlannerState::new(weights);
+            let out = Planner::update(&params, &mut state, world.input(Time::ZERO, robot, Some(goal)));
+            let tr = out.trajectory.expect("a plan or a braking trajectory");
+            tr.validate().expect("finite trajectory");
+            if out.status.success {
+                assert!(out.status.terms.is_finite(), "{weights:?}: {:?}", out.status.terms);
+                assert!(out.status.cost.is_finite());
+            } else {
+                assert!(matches!(out.status.source, PlanSource::Braking | PlanSource::KeptPrevious));
+            }
+        }
+    }
+}
+
+#[test]
+fn malformed_input_is_handled() {
+    let params = StPlannerParams::default();
+    let mut world = World::new(ShapeField::open(), vec![]);
+    let goal = Goal::stop_at(DVec2::new(5.0, 0.0));
+    let mut state = PlannerState::default();
+
+    // No goal yet: nothing to do.
+    let out = Planner::update(&params, &mut state, world.input(Time::ZERO, robot_at(0.0, 0.0, 0.0, 0.0), None));
+    assert_eq!(out.status.source, PlanSource::None);
+    assert!(out.trajectory.is_none());
+
+    // NaN robot state: rejected, counted, nothing planned.
+    let mut bad = robot_at(0.0, 0.0, 0.0, 0.0);
+    bad.velocity_mps.x = f64::NAN;
+    let out = Planner::update(&params, &mut state, world.input(Time::ZERO, bad, Some(goal)));
+    assert_eq!(out.status.rejected_inputs, 1);
+    assert!(out.trajectory.is_none());
+
+    // Empty people, valid state: plans.
+    let robot = robot_at(0.0, 0.0, 0.0, 0.0);
+    let out = Planner::update(&params, &mut state, world.input(Time::ZERO, robot, Some(goal)));
+    assert!(out.status.success, "{:?}", out.status);
+
+    // NaN person, NaN weights and a NaN goal: dropped and rejected, the plan stands.
+    world.people = vec![person(3, f64::NAN, 0.0, 0.0, 0.0)];
+    let mut input = world.input(Time::from_secs_f64(0.1), robot, Some(Goal::stop_at(DVec2::new(f64::NAN, 1.0))));
+    input.weights = Some(PlannerWeights::uniform(f64::NAN));
+    let out = Planner::update(&params, &mut state, input);
+    assert_eq!(out.status.dropped_people, 1);
+    assert_eq!(out.status.rejected_inputs, 2);
+    assert_eq!(out.status.weights, PlannerWeights::default());
+    assert!(out.trajectory.is_some());
+
+    // Goal == start at rest: reached, no replan.
+    let mut state = PlannerState::default();
+    let out = Planner::update(&params, &mut state, world.input(Time::ZERO, robot, Some(Goal::stop_at(DVec2::ZERO))));
+    assert!(out.status.goal_reached);
+    assert!(out.status.replan_reason.is_none());
+
+    // Goal == start while moving: a finite plan that comes back to it.
+    let mut state = PlannerState::default();
+    let moving = robot_at(0.0, 0.0, 0.0, 0.8);
+    let out = Planner::update(&params, &mut state, world.input(Time::ZERO, moving, Some(Goal::stop_at(DVec2::ZERO))));
+    let tr = out.trajectory.expect("plan");
+    tr.validate().expect("finite");
+
+    // A malformed costmap is reported and the straight-line guess used.
+    let mut w2 = World::new(ShapeField::open(), vec![]);
+    w2.grid.data.clear();
+    let mut state = PlannerState::default();
+    let out = Planner::update(&params, &mut state, w2.input(Time::ZERO, robot, Some(goal)));
+    assert!(out.status.front_end_error.is_some());
+    assert!(out.status.success, "{:?}", out.status);
+}
+
+#[test]
+fn replans_on_weights_collision_and_tracking_error() {
+    let params = StPlannerParams::default();
+    let mut world = World::new(ShapeField::open(), vec![]);
+    let goal = Goal::stop_at(DVec2::new(8.0, 0.0));
+    let robot = robot_at(0.0, 0.0, 0.0, 0.5);
+    let mut state = PlannerState::default();
+    let out = Planner::update(&params, &mut state, world.input(Time::ZERO, robot, Some(goal)));
+    assert!(out.status.success);
+    let tr = out.trajectory.expect("plan");
+    let on_plan = |t: f64| {
+        let st = tr.eval_rel(t);
+        RobotState {
+            pose: Pose2::new(st.position_m.x, st.position_m.y, st.velocity_mps.y.atan2(st.velocity_mps.x)),
+            velocity_mps: st.velocity_mps,
+            acceleration_mps2: st.acceleration_mps2,
+        }
+    };
+
+    // Nothing new: no replan.
+    let out = Planner::update(&params, &mut state, world.input(Time::from_secs_f64(0.1), on_plan(0.1), None));
+    assert_eq!(out.status.replan_reason, None);
+    assert_eq!(out.status.source, PlanSource::Unchanged);
+
+    // New weights: a warm-started replan.
+    let mut input = world.input(Time::from_secs_f64(0.2), on_plan(0.2), None);
+    input.weights = Some(PlannerWeights::uniform(0.5));
+    let out = Planner::update(&params, &mut state, input);
+    assert_eq!(out.status.replan_reason, Some(ReplanReason::NewWeights));
+    assert!(out.status.warm_started && out.status.success, "{:?}", out.status);
+    let tr2 = out.trajectory.expect("plan");
+
+    // A person steps onto the plan: predicted collision, replanned around.
+    let p = tr2.eval_rel(2.0).position_m;
+    world.people = vec![person(9, p.x, p.y, 0.0, 0.0)];
+    let out = Planner::update(&params, &mut state, world.input(Time::from_secs_f64(0.3), robot_from(&tr2, 0.1), None));
+    assert_eq!(out.status.replan_reason, Some(ReplanReason::PredictedCollision));
+    assert!(out.status.success, "{:?}", out.status);
+
+    // The robot is pushed 0.5 m off the plan: tracking error.
+    let mut off = robot_from(out.trajectory.as_ref().expect("plan"), 0.1);
+    off.pose.y_m += 0.5;
+    let out = Planner::update(&params, &mut state, world.input(Time::from_secs_f64(0.4), off, None));
+    assert_eq!(out.status.replan_reason, Some(ReplanReason::TrackingError));
+    let st0 = out.trajectory.expect("plan").eval_rel(0.0);
+    assert!((st0.position_m - off.pose.position()).length() < 1e-9, "starts from the measured state");
+}
+
+fn robot_from(tr: &PolyTrajectory, t: f64) -> RobotState {
+    let st = tr.eval_rel(t);
+    RobotState {
+        pose: Pose2::new(st.position_m.x, st.position_m.y, st.velocity_mps.y.atan2(st.velocity_mps.x)),
+        velocity_mps: st.velocity_mps,
+        acceleration_mps2: st.acceleration_mps2,
+    }
+}
+
+#[test]
+fn failure_keeps_previous_plan_or_brakes() {
+    let params = StPlannerParams::default();
+    // No costmap, so the front end cannot move a goal out of an obstacle: the optimised plan
+    // ends in the obstacle and is rejected.
+    let field = ShapeField::open().with_disc(DVec2::new(6.0, 3.0), 1.0);
+    let mut world = World::new(field, vec![]);
+    let robot = robot_at(0.0, 0.0, 0.0, 0.5);
+    let mut state = PlannerState::default();
+    let mut input = world.input(Time::ZERO, robot, Some(Goal::stop_at(DVec2::new(6.0, 0.0))));
+    input.costmap = None;
+    let out = Planner::update(&params, &mut state, input);
+    assert!(out.status.success);
+    let tr = out.trajectory.expect("plan");
+
+    let mut input = world.input(Time::from_secs_f64(0.1), robot_from(&tr, 0.1), Some(Goal::stop_at(DVec2::new(6.0, 3.0))));
+    input.costmap = None;
+    let out = Planner::update(&params, &mut state, input);
+    assert_eq!(out.status.replan_reason, Some(ReplanReason::NewGoal));
+    assert!(matches!(out.status.failure, Some(FailureReason::InCollision { .. })), "{:?}", out.status);
+    assert_eq!(out.status.source, PlanSource::KeptPrevious);
+    assert_eq!(out.trajectory.as_ref(), Some(&tr));
+
+    // A person now stands on the kept plan too: brake.
+    let p = tr.eval_rel(1.5).position_m;
+    world.people = vec![person(4, p.x, p.y, 0.0, 0.0)];
+    let robot_now = robot_from(&tr, 0.2);
+    let mut input = world.input(Time::from_secs_f64(0.2), robot_now, None);
+    input.costmap = None;
+    let out = Planner::update(&params, &mut state, input);
+    assert_eq!(out.status.source, PlanSource::Braking, "{:?}", out.status);
+    assert!(out.status.consecutive_failures >= 2);
+    let br = out.trajectory.expect("braking trajectory");
+    let end = br.eval_rel(br.duration_s());
+    assert!(end.velocity_mps.length() < 1e-9);
+    let decel = br.eval_rel(0.0).acceleration_mps2.length();
+    assert!((decel - params.replan.brake_decel_mps2).abs() < 1e-9 || robot_now.velocity_mps.length() < 1e-3);
+}
