@@ -224,7 +224,8 @@ fn draw_trajectory(
         return;
     }
     let total = tr.duration_s();
-    let t_start = now.secs_since(tr.start_time).max(0.0);
+    // Saturating: stamps come from outside and their difference must not overflow.
+    let t_start = (now.nanos.saturating_sub(tr.start_time.nanos) as f64 * 1e-9).max(0.0);
     // Both are finite: the durations passed validation.
     if t_start > total {
         stats.trajectory_expired = true;
@@ -252,8 +253,11 @@ fn draw_trajectory(
     };
     let mut prev = cells(t_start);
     let mut samples = 1;
+    // Each sample time is computed from `t_start`, not accumulated, so the loop ends even
+    // where `t_start` is so large that adding `dt` would not change it; the cap is a backstop.
+    let max_samples = (params.trajectory_horizon_s / dt).ceil().min(1e6) as usize + 2;
     let mut k = 1usize;
-    loop {
+    while k < max_samples {
         let t = t_start + k as f64 * dt;
         if t >= t_end {
             break;
