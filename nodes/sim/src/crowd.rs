@@ -1,0 +1,819 @@
+//! Pedestrians: the social force model of Helbing & Molnar (1995), with bodies for contacts
+//! and ground truth, and two legs per person that swing with a gait for the lidars.
+//!
+//! Forces on person `a` (accelerations, m/s^2):
+//! - driving: `(v0_a e_a - v_a) / tau` towards the next route point (HM95 eq. 2);
+//! - other people: `-grad V(b)`, `V(b) = V0 exp(-b / sigma)`, with HM95's elliptical `b` that
+//!   stretches the potential along the other person's walking direction (HM95 eq. 4);
+//! - walls and obstacle edges: `-grad U`, `U = U0 exp(-d / R)`, `d` the distance to the edge
+//!   (HM95 eq. 5);
+//! - the robot: exponential repulsion from the footprint's surface (as a wall that moves);
+//! - a small seeded random force (HM95's fluctuation term).
+//!
+//! Forces from people and the robot are weighted by HM95's field of view: sources outside
+//! `2 phi = 200 deg` around the walking direction count with `c = 0.5`. Because the soft model
+//! alone lets fast people overlap, positions are then corrected so bodies never overlap and
+//! never cross or penetrate static geometry.
+
+use crate::geom::Segment;
+use crate::world::{RouteMode, World};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use rand_distr::{Distribution, StandardNormal};
+use serde::{Deserialize, Serialize};
+use swan_common::params::{Violation, check_positive, check_range};
+use swan_common::{DVec2, Footprint, Person, Pose2};
+
+/// Social force and gait parameters. Defaults follow Helbing & Molnar (1995) where they give
+/// a value (HM95), walking-speed statistics from Henderson (1971) as HM95 cite them, and gait
+/// figures typical of adult walking (Grieve 1968: step length grows with the square root of
+/// speed; about 0.7 m steps at 1.3 m/s).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct CrowdParams {
+    /// Relaxation time of the driving force, seconds (HM95: 0.5 s).
+    pub relaxation_time_s: f64,
+    /// Mean desired walking speed, m/s (HM95: 1.34 m/s).
+    pub desired_speed_mean_mps: f64,
+    /// Standard deviation of the desired speed, m/s (HM95: 0.26 m/s).
+    pub desired_speed_std_mps: f64,
+    /// Desired speeds are clipped to at least this, m/s.
+    pub desired_speed_min_mps: f64,
+    /// Desired speeds are clipped to at most this, m/s.
+    pub desired_speed_max_mps: f64,
+    /// A person never walks faster than this factor times their desired speed (HM95: 1.3).
+    pub max_speed_factor: f64,
+    /// Mean body radius (shoulder half-width), metres.
+    pub body_radius_mean_m: f64,
+    /// Body radii are uniform in mean +- this, metres.
+    pub body_radius_spread_m: f64,
+    /// Strength `V0` of the person-person potential, m^2/s^2 (HM95: 2.1).
+    pub person_potential_m2ps2: f64,
+    /// Range `sigma` of the person-person potential, metres (HM95: 0.3).
+    pub person_range_m: f64,
+    /// Look-ahead `dt` of the elliptical potential (how far the other's step stretches it), s (HM95: 2).
+    pub person_step_s: f64,
+    /// Strength `U0` of the wall potential, m^2/s^2 (HM95: 10).
+    pub wall_potential_m2ps2: f64,
+    /// Range `R` of the wall potential, metres (HM95: 0.2).
+    pub wall_range_m: f64,
+    /// Repulsion from the robot's footprint surface at contact, m/s^2.
+    pub robot_strength_mps2: f64,
+    /// Range of the robot repulsion, metres.
+    pub robot_range_m: f64,
+    /// Sideways share of the robot repulsion, along the robot's outline towards the person's
+    /// goal (not in HM95: without it a person walking head-on into a standing robot deadlocks).
+    pub robot_evasion_factor: f64,
+    /// Half-angle of the field of view, radians (HM95: 100 deg).
+    pub fov_half_angle_rad: f64,
+    /// Weight of forces from sources outside the field of view (HM95: c = 0.5).
+    pub out_of_view_weight: f64,
+    /// People and edges farther than this exert no force, metres (speed, not physics).
+    pub interaction_cutoff_m: f64,
+    /// Standard deviation of the random force, m/s^2 (0: none).
+    pub fluctuation_mps2: f64,
+    /// A route point counts as reached within this distance, metres.
+    pub waypoint_tolerance_m: f64,
+    /// Shortest pause at a route end, seconds.
+    pub pause_min_s: f64,
+    /// Longest pause at a route end (uniform in [min, max]), seconds.
+    pub pause_max_s: f64,
+    /// Mean leg radius at lidar height, metres.
+    pub leg_radius_mean_m: f64,
+    /// Leg radii are uniform in mean +- this, metres.
+    pub leg_radius_spread_m: f64,
+    /// Lateral distance of each leg from the body centre, metres.
+    pub leg_lateral_offset_m: f64,
+    /// Step length at 1 m/s, metres; it scales with sqrt(speed).
+    pub step_length_at_1mps_m: f64,
+    /// Fore-aft leg excursion at lidar height as a fraction of half the step length.
+    pub leg_swing_fraction: f64,
+}
+
+impl Default for CrowdParams {
+    fn default() -> Self {
+        Self {
+            relaxation_time_s: 0.5,
+            desired_speed_mean_mps: 1.34,
+            desired_speed_std_mps: 0.26,
+            desired_speed_min_mps: 0.6,
+            desired_speed_max_mps: 1.8,
+            max_speed_factor: 1.3,
+            body_radius_mean_m: 0.25,
+            body_radius_spread_m: 0.03,
+            person_potential_m2ps2: 2.1,
+            person_range_m: 0.3,
+            person_step_s: 2.0,
+            wall_potential_m2ps2: 10.0,
+            wall_range_m: 0.2,
+            robot_strength_mps2: 10.0,
+            robot_range_m: 0.4,
+            robot_evasion_factor: 0.6,
+            fov_half_angle_rad: 100f64.to_radians(),
+            out_of_view_weight: 0.5,
+            interaction_cutoff_m: 4.0,
+            fluctuation_mps2: 0.2,
+            waypoint_tolerance_m: 0.5,
+            pause_min_s: 0.0,
+            pause_max_s: 2.0,
+            leg_radius_mean_m: 0.07,
+            leg_radius_spread_m: 0.015,
+            leg_lateral_offset_m: 0.1,
+            step_length_at_1mps_m: 0.63,
+            leg_swing_fraction: 0.6,
+        }
+    }
+}
+
+impl CrowdParams {
+    pub fn check(&self) -> Result<(), Violation> {
+        check_range("relaxation_time_s", self.relaxation_time_s, 0.05, 5.0)?;
+        check_range(
+            "desired_speed_mean_mps",
+            self.desired_speed_mean_mps,
+            0.1,
+            3.0,
+        )?;
+        check_range(
+            "desired_speed_std_mps",
+            self.desired_speed_std_mps,
+            0.0,
+            1.0,
+        )?;
+        check_range(
+            "desired_speed_min_mps",
+            self.desired_speed_min_mps,
+            0.1,
+            3.0,
+        )?;
+        check_range(
+            "desired_speed_max_mps",
+            self.desired_speed_max_mps,
+            self.desired_speed_min_mps,
+            3.0,
+        )?;
+        check_range("max_speed_factor", self.max_speed_factor, 1.0, 3.0)?;
+        check_range("body_radius_mean_m", self.body_radius_mean_m, 0.1, 0.5)?;
+        check_range(
+            "body_radius_spread_m",
+            self.body_radius_spread_m,
+            0.0,
+            0.5 * self.body_radius_mean_m,
+        )?;
+        check_range(
+            "person_potential_m2ps2",
+            self.person_potential_m2ps2,
+            0.0,
+            100.0,
+        )?;
+        check_positive("person_range_m", self.person_range_m)?;
+        check_range("person_step_s", self.person_step_s, 0.0, 10.0)?;
+        check_range(
+            "wall_potential_m2ps2",
+            self.wall_potential_m2ps2,
+            0.0,
+            1000.0,
+        )?;
+        check_positive("wall_range_m", self.wall_range_m)?;
+        check_range("robot_strength_mps2", self.robot_strength_mps2, 0.0, 1000.0)?;
+        check_positive("robot_range_m", self.robot_range_m)?;
+        check_range("robot_evasion_factor", self.robot_evasion_factor, 0.0, 2.0)?;
+        check_range(
+            "fov_half_angle_rad",
+            self.fov_half_angle_rad,
+            0.0,
+            std::f64::consts::PI,
+        )?;
+        check_range("out_of_view_weight", self.out_of_view_weight, 0.0, 1.0)?;
+        check_range("interaction_cutoff_m", self.interaction_cutoff_m, 0.5, 50.0)?;
+        check_range("fluctuation_mps2", self.fluctuation_mps2, 0.0, 10.0)?;
+        check_range("waypoint_tolerance_m", self.waypoint_tolerance_m, 0.05, 5.0)?;
+        check_range("pause_min_s", self.pause_min_s, 0.0, 600.0)?;
+        check_range("pause_max_s", self.pause_max_s, self.pause_min_s, 600.0)?;
+        check_range("leg_radius_mean_m", self.leg_radius_mean_m, 0.02, 0.2)?;
+        check_range(
+            "leg_radius_spread_m",
+            self.leg_radius_spread_m,
+            0.0,
+            0.5 * self.leg_radius_mean_m,
+        )?;
+        check_range("leg_lateral_offset_m", self.leg_lateral_offset_m, 0.0, 0.3)?;
+        check_range(
+            "step_length_at_1mps_m",
+            self.step_length_at_1mps_m,
+            0.1,
+            1.5,
+        )?;
+        check_range("leg_swing_fraction", self.leg_swing_fraction, 0.0, 1.0)
+    }
+}
+
+/// One simulated person.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Pedestrian {
+    pub id: u64,
+    pub position_m: DVec2,
+    pub velocity_mps: DVec2,
+    pub radius_m: f64,
+    pub desired_speed_mps: f64,
+    /// Index into `World::routes`.
+    pub route: usize,
+    /// Index of the route point walked to.
+    pub target: usize,
+    /// Walking the route in its written order (back-and-forth routes alternate).
+    pub forward: bool,
+    /// Seconds left standing at a route end.
+    pub pause_left_s: f64,
+    /// Facing direction (last walking direction), radians.
+    pub heading_rad: f64,
+    /// Gait phase, radians; one step per pi.
+    pub gait_phase_rad: f64,
+    pub leg_radius_m: [f64; 2],
+    /// Leg centres (left, right) in the world frame.
+    pub legs_m: [DVec2; 2],
+    /// Route ends reached so far.
+    pub route_ends_reached: u64,
+}
+
+impl Pedestrian {
+    pub fn to_person(&self) -> Person {
+        Person {
+            id: self.id,
+            position_m: self.position_m,
+            velocity_mps: self.velocity_mps,
+            radius_m: self.radius_m,
+            reliability: 1.0,
+        }
+    }
+}
+
+/// The robot as the crowd sees it.
+#[derive(Clone, Copy, Debug)]
+pub struct RobotObstacle<'a> {
+    pub footprint: &'a Footprint,
+    pub pose: Pose2,
+}
+
+/// All people plus the random stream for pauses and fluctuations.
+#[derive(Clone, Debug)]
+pub struct CrowdState {
+    pub people: Vec<Pedestrian>,
+    rng: ChaCha8Rng,
+    /// Position corrections that kept a body out of static geometry (a sign of too-weak wall forces).
+    pub wall_corrections: u64,
+}
+
+fn step_length(params: &CrowdParams, speed: f64) -> f64 {
+    params.step_length_at_1mps_m * speed.max(0.0).sqrt()
+}
+
+impl CrowdState {
+    /// Places one person per route at a seeded random point along it, heading to the next
+    /// route point, away from `keep_clear` (the robot's start) and from each other.
+    pub fn spawn(params: &CrowdParams, world: &World, seed: u64, keep_clear: &[DVec2]) -> Self {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let mut people: Vec<Pedestrian> = Vec::with_capacity(world.routes.len());
+        for (i, route) in world.routes.iter().enumerate() {
+            let spread = params.body_radius_spread_m;
+            let radius = params.body_radius_mean_m + spread * (2.0 * rng.random::<f64>() - 1.0);
+            let n: f64 = StandardNormal.sample(&mut rng);
+            let v0 = route.speed_mps.unwrap_or_else(|| {
+                (params.desired_speed_mean_mps + params.desired_speed_std_mps * n)
+                    .clamp(params.desired_speed_min_mps, params.desired_speed_max_mps)
+            });
+            let lspread = params.leg_radius_spread_m;
+            let legs = [0, 1]
+                .map(|_| params.leg_radius_mean_m + lspread * (2.0 * rng.random::<f64>() - 1.0));
+            let pts = &route.points;
+            let forward = route.mode != RouteMode::BackAndForth || rng.random::<bool>();
+            let lens: Vec<f64> = pts.windows(2).map(|w| (w[1] - w[0]).length()).collect();
+            let total: f64 = lens.iter().sum();
+            // A few tries for a free spot; a crowded route may leave a person overlapping,
+            // which the position correction resolves within a few steps.
+            let mut placed = None;
+            for _ in 0..20 {
+                let mut s = rng.random::<f64>() * total;
+                let mut k = 0;
+                while k + 1 < lens.len() && s > lens[k] {
+                    s -= lens[k];
+                    k += 1;
+                }
+                let p = pts[k] + (pts[k + 1] - pts[k]) * (s / lens[k]).min(1.0);
+                let free = people
+                    .iter()
+                    .all(|o| (o.position_m - p).length() > o.radius_m + radius + 0.1)
+                    && keep_clear.iter().all(|c| (*c - p).length() > 1.5);
+                placed = Some((p, k));
+                if free {
+                    break;
+                }
+            }
+            let Some((p, k)) = placed else { continue };
+            let target = if forward { k + 1 } else { k };
+            let dir = (pts[target] - p).normalize_or_zero();
+            let heading = dir.y.atan2(dir.x);
+            let mut ped = Pedestrian {
+                id: i as u64,
+                position_m: p,
+                velocity_mps: dir * v0,
+                radius_m: radius,
+                desired_speed_mps: v0,
+                route: i,
+                target,
+                forward,
+                pause_left_s: 0.0,
+                heading_rad: heading,
+                gait_phase_rad: rng.random::<f64>() * std::f64::consts::TAU,
+                leg_radius_m: legs,
+                legs_m: [p, p],
+                route_ends_reached: 0,
+            };
+            place_legs(params, &mut ped);
+            people.push(ped);
+        }
+        Self {
+            people,
+            rng,
+            wall_corrections: 0,
+        }
+    }
+
+    pub fn persons(&self) -> Vec<Person> {
+        self.people.iter().map(Pedestrian::to_person).collect()
+    }
+}
+
+fn place_legs(params: &CrowdParams, p: &mut Pedestrian) {
+    let speed = p.velocity_mps.length();
+    let amp = 0.5 * step_length(params, speed) * params.leg_swing_fraction;
+    let fwd = DVec2::new(p.heading_rad.cos(), p.heading_rad.sin());
+    let left = fwd.perp();
+    let swing = amp * p.gait_phase_rad.sin();
+    p.legs_m = [
+        p.position_m + left * params.leg_lateral_offset_m + fwd * swing,
+        p.position_m - left * params.leg_lateral_offset_m - fwd * swing,
+    ];
+}
+
+fn fov_weight(params: &CrowdParams, walk_dir: DVec2, to_source: DVec2) -> f64 {
+    let d = to_source.normalize_or_zero();
+    if walk_dir == DVec2::ZERO || walk_dir.dot(d) >= params.fov_half_angle_rad.cos() {
+        1.0
+    } else {
+        params.out_of_view_weight
+    }
+}
+
+/// Advances every person by `dt_s` (0 < dt_s <= 0.1 s; callers use the physics tick).
+pub fn update(
+    params: &CrowdParams,
+    world: &World,
+    state: &mut CrowdState,
+    robot: Option<RobotObstacle<'_>>,
+    dt_s: f64,
+) {
+    let n = state.people.len();
+    let cutoff = params.interaction_cutoff_m;
+    let mut accel = Vec::with_capacity(n);
+    for a in 0..n {
+        let pa = &state.people[a];
+        let route = &world.routes[pa.route];
+        // Desired direction and speed (zero while pausing at a route end).
+        let to_goal = route.points[pa.target] - pa.position_m;
+        let e = to_goal.normalize_or_zero();
+        let v0 = if pa.pause_left_s > 0.0 {
+            0.0
+        } else {
+            pa.desired_speed_mps
+        };
+        let mut f = (e * v0 - pa.velocity_mps) / params.relaxation_time_s;
+        let walk_dir = if v0 > 0.0 { e } else { DVec2::ZERO };
+        for b in 0..n {
+            if a == b {
+                continue;
+            }
+            let pb = &state.people[b];
+            let r = pa.position_m - pb.position_m;
+            if r.length_squared() > cutoff * cutoff {
+                continue;
+            }
+            let s = pb.velocity_mps * params.person_step_s;
+            let r2 = r - s;
+            let (lr, lr2) = (r.length(), r2.length());
+            let sum = lr + lr2;
+            let bb = 0.5 * (sum * sum - s.length_squared()).max(0.0).sqrt();
+            let grad = if bb > 1e-9 && lr > 1e-12 && lr2 > 1e-12 {
+                (r / lr + r2 / lr2) * (sum / (4.0 * bb))
+            } else {
+                // Coincident centres: push apart along a fixed, deterministic axis.
+                DVec2::new(if a < b { 1.0 } else { -1.0 }, 0.0)
+            };
+            let mag = params.person_potential_m2ps2 / params.person_range_m
+                * (-bb / params.person_range_m).exp();
+            f += grad * mag * fov_weight(params, walk_dir, -r);
+        }
+        for s in &world.segments {
+            let c = s.closest_point(pa.position_m);
+            let d = pa.position_m - c;
+            let dl = d.length();
+            if dl > cutoff.min(10.0 * params.wall_range_m) || dl < 1e-12 {
+                continue;
+            }
+            let mag = params.wall_potential_m2ps2 / params.wall_range_m
+                * (-dl / params.wall_range_m).exp();
+            f += d / dl * mag;
+        }
+        if let Some(rb) = robot {
+            let local = rb.pose.inverse_transform_point(pa.position_m);
+            let sd = rb.footprint.signed_distance(local) - pa.radius_m;
+            if sd < cutoff {
+                let away = away_from_footprint(rb.footprint, local);
+                let world_away = Pose2::new(0.0, 0.0, rb.pose.yaw_rad).transform_point(away);
+                let mag = params.robot_strength_mps2 * (-sd.max(0.0) / params.robot_range_m).exp();
+                let t = world_away.perp();
+                // Slide towards the goal's side; head-on (goal straight behind the robot) pass
+                // on the side the person is already on, which stays stable as it grows.
+                let towards_goal = t.dot(e);
+                let side = if towards_goal.abs() > 0.3 {
+                    towards_goal.signum()
+                } else {
+                    let off = t.dot(pa.position_m - rb.pose.transform_point(rb.footprint.centre()));
+                    if off < 0.0 { -1.0 } else { 1.0 }
+                };
+                let dir = world_away + t * (side * params.robot_evasion_factor);
+                f += dir * mag * fov_weight(params, walk_dir, -world_away);
+            }
+        }
+        if params.fluctuation_mps2 > 0.0 {
+            let nx: f64 = StandardNormal.sample(&mut state.rng);
+            let ny: f64 = StandardNormal.sample(&mut state.rng);
+            f += DVec2::new(nx, ny) * params.fluctuation_mps2;
+        }
+        accel.push(f);
+    }
+
+    for (a, f) in accel.iter().enumerate() {
+        let p = &mut state.people[a];
+        let vmax = params.max_speed_factor * p.desired_speed_mps;
+        let mut v = p.velocity_mps + *f * dt_s;
+        if v.length() > vmax {
+            v = v.normalize_or_zero() * vmax;
+        }
+        if !v.is_finite() {
+            v = DVec2::ZERO;
+        }
+        let old = p.position_m;
+        let new = old + v * dt_s;
+        // Never step through a wall: a move that crosses an edge is cancelled.
+        let mv = Segment::new(old, new);
+        if world.segments.iter().any(|s| s.intersects(&mv)) {
+            p.velocity_mps = DVec2::ZERO;
+            state.wall_corrections += 1;
+        } else {
+            p.position_m = new;
+            p.velocity_mps = v;
+        }
+    }
+
+    separate_people(world, state);
+    if let Some(rb) = robot {
+        for p in &mut state.people {
+            let local = rb.pose.inverse_transform_point(p.position_m);
+            let sd = rb.footprint.signed_distance(local) - p.radius_m;
+            if sd < 0.0 {
+                let away = away_from_footprint(rb.footprint, local);
+                let push = Pose2::new(0.0, 0.0, rb.pose.yaw_rad).transform_point(away) * -sd;
+                let target = p.position_m + push;
+                if !world
+                    .segments
+                    .iter()
+                    .any(|s| s.intersects(&Segment::new(p.position_m, target)))
+                {
+                    p.position_m = target;
+                }
+            }
+        }
+    }
+    for p in &mut state.people {
+        if keep_out_of_walls(world, p) {
+            state.wall_corrections += 1;
+        }
+    }
+
+    for p in &mut state.people {
+        advance_route(params, world, p, &mut state.rng, dt_s);
+        let speed = p.velocity_mps.length();
+        if speed > 0.1 {
+            p.heading_rad = p.velocity_mps.y.atan2(p.velocity_mps.x);
+        }
+        let sl = step_length(params, speed);
+        if sl > 1e-6 {
+            p.gait_phase_rad = (p.gait_phase_rad + std::f64::consts::PI * speed * dt_s / sl)
+                % std::f64::consts::TAU;
+        }
+        place_legs(params, p);
+    }
+}
+
+/// Unit vector in the footprint frame from the rectangle towards `local`.
+fn away_from_footprint(fp: &Footprint, local: DVec2) -> DVec2 {
+    let c = fp.centre();
+    let half = DVec2::new(0.5 * fp.length_m(), 0.5 * fp.width_m);
+    let q = local - c;
+    let clamped = q.clamp(-half, half);
+    let d = q - clamped;
+    if d.length_squared() > 1e-18 {
+        return d.normalize();
+    }
+    // Inside: leave through the nearest side.
+    let gap = half - q.abs();
+    if gap.x < gap.y {
+        DVec2::new(q.x.signum(), 0.0)
+    } else {
+        DVec2::new(0.0, if q.y == 0.0 { 1.0 } else { q.y.signum() })
+    }
+}
+
+fn separate_people(world: &World, state: &mut CrowdState) {
+    let n = state.people.len();
+    for a in 0..n {
+        for b in a + 1..n {
+            let d = state.people[a].position_m - state.people[b].position_m;
+            let min = state.people[a].radius_m + state.people[b].radius_m;
+            let dl = d.length();
+            if dl >= min {
+                continue;
+            }
+            let dir = if dl > 1e-12 {
+                d / dl
+            } else {
+                DVec2::new(1.0, 0.0)
+            };
+            let push = dir * (0.5 * (min - dl));
+            let (pa, pb) = (state.people[a].position_m, state.people[b].position_m);
+            // A push may not carry a body through a thin wall; the next step's forces sort it out.
+            let crosses = |from: DVec2, to: DVec2| {
+                let m = Segment::new(from, to);
+                world.segments.iter().any(|s| s.intersects(&m))
+            };
+            if !crosses(pa, pa + push) {
+                state.people[a].position_m = pa + push;
+            }
+            if !crosses(pb, pb - push) {
+                state.people[b].position_m = pb - push;
+            }
+        }
+    }
+}
+
+/// Pushes the body out of any edge it penetrates (without crossing another edge); true if moved.
+fn keep_out_of_walls(world: &World, p: &mut Pedestrian) -> bool {
+    let mut moved = false;
+    for s in &world.segments {
+        let c = s.closest_point(p.position_m);
+        let d = p.position_m - c;
+        let dl = d.length();
+        if dl >= p.radius_m || dl < 1e-12 {
+            continue;
+        }
+        let n = d / dl;
+        let target = c + n * p.radius_m;
+        if world
+            .segments
+            .iter()
+            .any(|o| o != s && o.intersects(&Segment::new(p.position_m, target)))
+        {
+            continue;
+        }
+        p.position_m = target;
+        let vn = p.velocity_mps.dot(n);
+        if vn < 0.0 {
+            p.velocity_mps -= n * vn;
+        }
+        moved = true;
+    }
+    moved
+}
+
+fn advance_route(
+    params: &CrowdParams,
+    world: &World,
+    p: &mut Pedestrian,
+    rng: &mut ChaCha8Rng,
+    dt_s: f64,
+) {
+    if p.pause_left_s > 0.0 {
+        p.pause_left_s = (p.pause_left_s - dt_s).max(0.0);
+        return;
+    }
+    let route = &world.routes[p.route];
+    let last = route.points.len() - 1;
+    if (route.points[p.target] - p.position_m).length() > params.waypoint_tolerance_m {
+        return;
+    }
+    let at_end = if p.forward {
+        p.target == last
+    } else {
+        p.target == 0
+    };
+    if !at_end {
+        p.target = if p.forward {
+            p.target + 1
+        } else {
+            p.target - 1
+        };
+        return;
+    }
+    p.route_ends_reached += 1;
+    p.pause_left_s =
+        params.pause_min_s + (params.pause_max_s - params.pause_min_s) * rng.random::<f64>();
+    match route.mode {
+        RouteMode::BackAndForth => {
+            p.forward = !p.forward;
+            p.target = if p.forward { 1 } else { last - 1 };
+        }
+        RouteMode::Loop => p.target = 0,
+        RouteMode::Respawn => {
+            p.position_m = route.points[0];
+            p.velocity_mps = DVec2::ZERO;
+            p.target = 1;
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::path::Path;
+
+    fn corridor(peds: &str) -> World {
+        let text = format!(
+            r#"
+name: corridor
+bounds: [-12, -3, 12, 3]
+walls:
+  - points: [[-11, -1.5], [11, -1.5]]
+  - points: [[-11, 1.5], [11, 1.5]]
+pedestrians:
+{peds}
+robot:
+  starts: [[-10, 0, 0]]
+  goals: [[10, 0]]
+"#
+        );
+        World::from_yaml(&text, Path::new("corridor.yaml")).expect("scene")
+    }
+
+    fn quiet() -> CrowdParams {
+        CrowdParams {
+            pause_max_s: 0.0,
+            ..CrowdParams::default()
+        }
+    }
+
+    #[test]
+    fn people_reach_their_route_ends_and_turn_round() {
+        let w = corridor("  - route: [[-9, 0.3], [9, 0.3]]\n  - route: [[9, -0.3], [-9, -0.3]]");
+        let p = quiet();
+        let mut s = CrowdState::spawn(&p, &w, 3, &[]);
+        for _ in 0..(60.0 / 0.02) as usize {
+            update(&p, &w, &mut s, None, 0.02);
+        }
+        // 18 m at >= 0.6 m/s takes <= 30 s per leg: in 60 s each reached an end at least once.
+        for ped in &s.people {
+            assert!(
+                ped.route_ends_reached >= 1,
+                "person {} stuck at {}",
+                ped.id,
+                ped.position_m
+            );
+        }
+    }
+
+    #[test]
+    fn counterflow_keeps_apart_and_inside_walls() {
+        let mut peds = String::new();
+        for i in 0..10 {
+            let y = -1.0 + 0.2 * i as f64;
+            if i % 2 == 0 {
+                peds += &format!("  - route: [[-9, {y}], [9, {y}]]\n");
+            } else {
+                peds += &format!("  - route: [[9, {y}], [-9, {y}]]\n");
+            }
+        }
+        let w = corridor(&peds);
+        let p = quiet();
+        let mut s = CrowdState::spawn(&p, &w, 11, &[]);
+        for _ in 0..1500 {
+            update(&p, &w, &mut s, None, 0.02);
+            for (i, a) in s.people.iter().enumerate() {
+                assert!(
+                    a.position_m.y.abs() < 1.5 - a.radius_m + 1e-9,
+                    "{} through wall",
+                    a.id
+                );
+                for b in &s.people[i + 1..] {
+                    let d = (a.position_m - b.position_m).length();
+                    assert!(
+                        d >= a.radius_m + b.radius_m - 0.05,
+                        "{} and {} overlap: {d}",
+                        a.id,
+                        b.id
+                    );
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn thin_wall_is_never_crossed_even_when_pushed() {
+        // A person walks straight at a wall behind which its route point lies: it must stop.
+        let text = r#"
+name: wall
+bounds: [-5, -5, 5, 5]
+walls:
+  - points: [[0, -4], [0, 4]]
+pedestrians:
+  - route: [[-3, 0], [-0.5, 0]]
+    speed_mps: 1.8
+robot:
+  starts: [[-4, -3, 0]]
+  goals: [[4, 3]]
+"#;
+        let w = World::from_yaml(text, Path::new("wall.yaml")).expect("scene");
+        let p = CrowdParams {
+            wall_potential_m2ps2: 0.0,
+            waypoint_tolerance_m: 0.05,
+            ..quiet()
+        };
+        let mut s = CrowdState::spawn(&p, &w, 1, &[]);
+        s.people[0].target = 1;
+        s.people[0].forward = true;
+        // Push the route point through the wall by moving the person's target there.
+        let mut w2 = w.clone();
+        w2.routes[0].points[1] = DVec2::new(3.0, 0.0);
+        for _ in 0..500 {
+            update(&p, &w2, &mut s, None, 0.02);
+            assert!(s.people[0].position_m.x < -s.people[0].radius_m + 1e-9);
+        }
+    }
+
+    #[test]
+    fn legs_follow_gait() {
+        let w = corridor("  - route: [[-9, 0], [9, 0]]\n    speed_mps: 1.3");
+        let p = quiet();
+        let mut s = CrowdState::spawn(&p, &w, 5, &[]);
+        let mut max_sep: f64 = 0.0;
+        for _ in 0..200 {
+            update(&p, &w, &mut s, None, 0.02);
+            let q = &s.people[0];
+            let fwd = DVec2::new(q.heading_rad.cos(), q.heading_rad.sin());
+            max_sep = max_sep.max((q.legs_m[0] - q.legs_m[1]).dot(fwd).abs());
+        }
+        // Step ~0.63 * sqrt(1.3) = 0.72 m; excursion 0.6 * 0.36 m on each side.
+        assert!(max_sep > 0.35 && max_sep < 0.5, "{max_sep}");
+        // Standing still: legs side by side, 2 x lateral offset apart.
+        let q = &mut s.people[0];
+        q.velocity_mps = DVec2::ZERO;
+        place_legs(&p, q);
+        assert!(
+            ((q.legs_m[0] - q.legs_m[1]).length() - 2.0 * p.leg_lateral_offset_m).abs() < 1e-12
+        );
+    }
+
+    #[test]
+    fn robot_pushes_people_aside() {
+        let w = corridor("  - route: [[5, 0], [-9, 0]]\n    speed_mps: 1.0");
+        let p = quiet();
+        let fp = Footprint {
+            front_m: 0.85,
+            rear_m: 0.2,
+            width_m: 0.7,
+        };
+        let mut s = CrowdState::spawn(&p, &w, 2, &[]);
+        s.people[0].position_m = DVec2::new(3.0, 0.1);
+        s.people[0].target = 1;
+        s.people[0].forward = true;
+        let pose = Pose2::new(0.0, 0.0, 0.0);
+        for _ in 0..400 {
+            update(
+                &p,
+                &w,
+                &mut s,
+                Some(RobotObstacle {
+                    footprint: &fp,
+                    pose,
+                }),
+                0.02,
+            );
+            let q = &s.people[0];
+            let sd = fp.signed_distance(pose.inverse_transform_point(q.position_m));
+            assert!(sd >= q.radius_m - 1e-9, "person inside robot: {sd}");
+        }
+        assert!(
+            s.people[0].position_m.x < -1.0,
+            "went round: {}",
+            s.people[0].position_m
+        );
+    }
+}
