@@ -387,6 +387,7 @@ impl Node {
 /// What a publisher or subscription needs to find its matches in discovery data.
 struct Endpoint {
     topic: String,
+    depth: usize,
     dds_topic: String,
     dds_type: String,
     qos: rustdds::QosPolicies,
@@ -396,6 +397,7 @@ struct Endpoint {
 impl Endpoint {
     fn new<M: RosMessage>(topic: String, qos: Qos, shared: &Arc<Shared>) -> Self {
         Self {
+            depth: qos.depth,
             dds_topic: format!("rt{topic}"),
             topic,
             dds_type: M::dds_type_name(),
@@ -570,13 +572,31 @@ impl<M: RosMessage> Subscription<M> {
         }
     }
 
-    /// Waits for the next message. Cancel-safe.
+    /// Waits for the next message. Cancel-safe. With a history depth of 1 (latched topics,
+    /// `/clock`) this is the newest message already received: older ones queued behind it are
+    /// skipped, as keep-last-1 promises. (RustDDS writers may hand a late joiner a few older
+    /// retained samples before the newest; this keeps a node from acting on them one by one.)
     pub async fn recv(&self) -> Result<Received<M>, RecvError> {
-        self.inner
+        let first = self
+            .inner
             .async_take()
             .await
             .map(received)
-            .map_err(|e| self.read_err(e))
+            .map_err(|e| self.read_err(e))?;
+        if self.endpoint.depth != 1 {
+            return Ok(first);
+        }
+        let mut newest = first;
+        loop {
+            match self.inner.take() {
+                Ok(Some(next)) => newest = received(next),
+                Ok(None) => return Ok(newest),
+                Err(e) => {
+                    log::warn!("{}", self.read_err(e));
+                    return Ok(newest);
+                }
+            }
+        }
     }
 
     /// The next message if one is waiting.

@@ -1,0 +1,889 @@
+//! System tests over real DDS. Every case runs in its own network and PID namespace
+//! (`tools/netns-run.sh`: loopback only, a random `ROS_DOMAIN_ID`), so cases cannot hear each
+//! other or the network, and whatever a case leaves running dies with its namespace.
+//!
+//! This binary is its own harness: without `SWAN_DDS_CASE` it re-runs itself once per case
+//! inside a fresh namespace (with a hard time limit) and reports like libtest; with
+//! `SWAN_DDS_CASE=name` it is that case, inside the namespace.
+//!
+//! Needs root (namespaces) and, for the Cyclone DDS interop cases, the test Python
+//! environment: `export SWAN_PYTHON=$(tools/python-env.sh)`. Missing either is a failure.
+
+use std::io::{BufRead, BufReader, Read};
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, ExitCode, ExitStatus, Stdio};
+use std::sync::mpsc;
+use std::time::{Duration, Instant};
+
+use swan_msgs::RosMessage;
+use swan_msgs::sensor_msgs::LaserScan;
+use swan_msgs::swan_msgs::PlannerWeights;
+use swan_ros::{DdsConfig, Node, Qos};
+
+type CaseResult = Result<(), String>;
+
+struct Case {
+    name: &'static str,
+    run: fn() -> CaseResult,
+    needs_python: bool,
+}
+
+const CASES: &[Case] = &[
+    Case {
+        name: "talker_to_echo_over_dds_and_clean_sigint_exit",
+        run: talker_to_echo,
+        needs_python: false,
+    },
+    Case {
+        name: "latched_topic_reaches_a_late_joiner",
+        run: latched_late_joiner,
+        needs_python: false,
+    },
+    Case {
+        name: "use_sim_time_rate_loop_follows_a_fast_clock",
+        run: sim_time_follows_fast_clock,
+        needs_python: false,
+    },
+    Case {
+        name: "use_sim_time_rate_loop_restarts_when_clock_loops",
+        run: sim_time_clock_loop,
+        needs_python: false,
+    },
+    Case {
+        name: "remap_and_namespace_move_the_topic",
+        run: remap_and_namespace,
+        needs_python: false,
+    },
+    Case {
+        name: "bad_domain_id_is_a_clear_error",
+        run: bad_domain_id,
+        needs_python: false,
+    },
+    Case {
+        name: "interop_laserscan_swan_to_cyclone",
+        run: || swan_to_cyclone::<LaserScan>("laserscan", "/scan", swan_scan),
+        needs_python: true,
+    },
+    Case {
+        name: "interop_laserscan_cyclone_to_swan",
+        run: || cyclone_to_swan::<LaserScan>("laserscan", "/scan"),
+        needs_python: true,
+    },
+    Case {
+        name: "interop_planner_weights_swan_to_cyclone",
+        run: || swan_to_cyclone::<PlannerWeights>("weights", "/st_planner/weights", swan_weights),
+        needs_python: true,
+    },
+    Case {
+        name: "interop_planner_weights_cyclone_to_swan",
+        run: || cyclone_to_swan::<PlannerWeights>("weights", "/st_planner/weights"),
+        needs_python: true,
+    },
+];
+
+/// Hard limit for one case, namespace set-up included.
+const CASE_LIMIT: Duration = Duration::from_secs(90);
+/// Generous waits inside a case: discovery on a loaded 2-core machine can take seconds.
+const WAIT: Duration = Duration::from_secs(30);
+
+fn repo_root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
+}
+
+fn bin(name: &str) -> PathBuf {
+    match name {
+        "swan_talker" => PathBuf::from(env!("CARGO_BIN_EXE_swan_talker")),
+        "swan_echo" => PathBuf::from(env!("CARGO_BIN_EXE_swan_echo")),
+        "swan_clock" => PathBuf::from(env!("CARGO_BIN_EXE_swan_clock")),
+        other => PathBuf::from(other),
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Outer harness
+
+fn main() -> ExitCode {
+    if let Ok(name) = std::env::var("SWAN_DDS_CASE") {
+        return run_inner(&name);
+    }
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let exact = args.iter().any(|a| a == "--exact");
+    let filters: Vec<&String> = args.iter().filter(|a| !a.starts_with('-')).collect();
+    let selected: Vec<&Case> = CASES
+        .iter()
+        .filter(|c| {
+            filters.is_empty()
+                || filters.iter().any(|f| {
+                    if exact {
+                        c.name == f.as_str()
+                    } else {
+                        c.name.contains(f.as_str())
+                    }
+                })
+        })
+        .collect();
+    if args.iter().any(|a| a == "--list") {
+        for c in &selected {
+            println!("{}: test", c.name);
+        }
+        return ExitCode::SUCCESS;
+    }
+    println!(
+        "\nrunning {} tests (each in its own network namespace)",
+        selected.len()
+    );
+    let python = python_problem();
+    let mut failed = Vec::new();
+    let start = Instant::now();
+    for c in &selected {
+        let outcome = if c.needs_python
+            && let Some(problem) = &python
+        {
+            Err(problem.clone())
+        } else {
+            run_outer(c.name)
+        };
+        match outcome {
+            Ok(()) => println!("test {} ... ok", c.name),
+            Err(e) => {
+                println!("test {} ... FAILED", c.name);
+                failed.push((c.name, e));
+            }
+        }
+    }
+    for (name, e) in &failed {
+        println!("\n---- {name} ----\n{e}");
+    }
+    println!(
+        "\ntest result: {}. {} passed; {} failed; finished in {:.2}s\n",
+        if failed.is_empty() { "ok" } else { "FAILED" },
+        selected.len() - failed.len(),
+        failed.len(),
+        start.elapsed().as_secs_f64()
+    );
+    if failed.is_empty() {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::FAILURE
+    }
+}
+
+/// Where the test Python lives: `SWAN_PYTHON`, else the cached environment's python.
+fn python() -> PathBuf {
+    if let Ok(p) = std::env::var("SWAN_PYTHON") {
+        return PathBuf::from(p);
+    }
+    let venv = std::env::var("SWAN_VENV")
+        .map(PathBuf::from)
+        .unwrap_or_else(|_| {
+            PathBuf::from(std::env::var("HOME").unwrap_or_else(|_| "/root".into()))
+                .join(".cache/swan/venv")
+        });
+    venv.join("bin/python")
+}
+
+fn python_problem() -> Option<String> {
+    let py = python();
+    let ok = Command::new(&py)
+        .args(["-c", "import cyclonedds.domain"])
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .status()
+        .is_ok_and(|s| s.success());
+    (!ok).then(|| {
+        format!(
+            "the interop tests need Cyclone DDS for Python, and `{}` cannot import it.\n\
+             Run `export SWAN_PYTHON=$(tools/python-env.sh)` (creates the cached test \
+             environment) and test again.",
+            py.display()
+        )
+    })
+}
+
+fn run_outer(name: &str) -> CaseResult {
+    let exe = std::env::current_exe().map_err(|e| format!("cannot find the test binary: {e}"))?;
+    let script = repo_root().join("tools/netns-run.sh");
+    let mut child = Command::new(&script)
+        .arg(&exe)
+        .env("SWAN_DDS_CASE", name)
+        .env("SWAN_PYTHON", python())
+        .env_remove("ROS_DOMAIN_ID")
+        .env_remove("SWAN_DDS_INTERFACES")
+        .env_remove("ROS_LOCALHOST_ONLY")
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .map_err(|e| format!("cannot run {}: {e}", script.display()))?;
+    let out = drain(child.stdout.take());
+    let err = drain(child.stderr.take());
+    let status = wait_until(&mut child, Instant::now() + CASE_LIMIT);
+    let (out, err) = (collect(out), collect(err));
+    match status {
+        Some(s) if s.success() => Ok(()),
+        Some(s) => Err(format!(
+            "exit status {s}{}\n--- stdout\n{out}\n--- stderr\n{err}",
+            match s.code() {
+                Some(125) => " (network namespaces unavailable: run the tests as root)",
+                Some(127) => " (unshare or ip missing: apt-get install util-linux iproute2)",
+                _ => "",
+            }
+        )),
+        None => Err(format!(
+            "no result within {CASE_LIMIT:?}: killed\n--- stdout\n{out}\n--- stderr\n{err}"
+        )),
+    }
+}
+
+fn run_inner(name: &str) -> ExitCode {
+    let Some(case) = CASES.iter().find(|c| c.name == name) else {
+        eprintln!("unknown case `{name}`");
+        return ExitCode::FAILURE;
+    };
+    if std::env::var("SWAN_DDS_INTERFACES").as_deref() != Ok("lo") {
+        eprintln!("case `{name}` must run inside tools/netns-run.sh (it sends DDS traffic)");
+        return ExitCode::FAILURE;
+    }
+    match (case.run)() {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("{e}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Child processes
+
+/// Reads a pipe line by line on a thread, so a full pipe never blocks the child.
+fn drain<R: Read + Send + 'static>(pipe: Option<R>) -> mpsc::Receiver<String> {
+    let (tx, rx) = mpsc::channel();
+    if let Some(p) = pipe {
+        std::thread::spawn(move || {
+            for line in BufReader::new(p).lines() {
+                let Ok(line) = line else { break };
+                if tx.send(line).is_err() {
+                    break;
+                }
+            }
+        });
+    }
+    rx
+}
+
+fn collect(rx: mpsc::Receiver<String>) -> String {
+    // The reader thread ends when the child's pipe closes; take what is there.
+    let mut lines = Vec::new();
+    while let Ok(l) = rx.recv_timeout(Duration::from_millis(200)) {
+        lines.push(l);
+    }
+    lines.join("\n")
+}
+
+/// Waits for `child` until `deadline`; kills it if it is still running then.
+fn wait_until(child: &mut Child, deadline: Instant) -> Option<ExitStatus> {
+    loop {
+        match child.try_wait() {
+            Ok(Some(s)) => return Some(s),
+            Ok(None) if Instant::now() < deadline => std::thread::sleep(Duration::from_millis(10)),
+            _ => {
+                let _ = child.kill();
+                let _ = child.wait();
+                return None;
+            }
+        }
+    }
+}
+
+/// A child process of a case: killed if the case ends early, with its output collected.
+struct Proc {
+    name: String,
+    child: Child,
+    out: mpsc::Receiver<String>,
+    err: mpsc::Receiver<String>,
+    out_seen: Vec<String>,
+    err_seen: Vec<String>,
+}
+
+impl Drop for Proc {
+    fn drop(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
+impl Proc {
+    fn spawn(program: &Path, args: &[&str]) -> Result<Self, String> {
+        let mut child = Command::new(program)
+            .args(args)
+            .stdin(Stdio::null())
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .map_err(|e| format!("cannot start {}: {e}", program.display()))?;
+        Ok(Self {
+            name: format!(
+                "{} {}",
+                program
+                    .file_name()
+                    .map_or_else(String::new, |n| n.to_string_lossy().into()),
+                args.join(" ")
+            ),
+            out: drain(child.stdout.take()),
+            err: drain(child.stderr.take()),
+            child,
+            out_seen: Vec::new(),
+            err_seen: Vec::new(),
+        })
+    }
+
+    fn pump(&mut self) {
+        self.out_seen.extend(self.out.try_iter());
+        self.err_seen.extend(self.err.try_iter());
+    }
+
+    /// Waits for the process to exit; `Err` (with its output) if it does not in time.
+    fn wait(&mut self, limit: Duration) -> Result<ExitStatus, String> {
+        let deadline = Instant::now() + limit;
+        loop {
+            self.pump();
+            match self.child.try_wait() {
+                Ok(Some(s)) => {
+                    // Let the reader threads hand over the last lines.
+                    std::thread::sleep(Duration::from_millis(50));
+                    self.pump();
+                    return Ok(s);
+                }
+                Ok(None) if Instant::now() < deadline => {
+                    std::thread::sleep(Duration::from_millis(10));
+                }
+                Ok(None) => {
+                    return Err(format!("still running after {limit:?}\n{}", self.report()));
+                }
+                Err(e) => return Err(format!("`{}`: {e}", self.name)),
+            }
+        }
+    }
+
+    /// Waits until a stderr line contains `needle`; returns that line.
+    fn wait_for_stderr(&mut self, needle: &str, limit: Duration) -> Result<String, String> {
+        let deadline = Instant::now() + limit;
+        loop {
+            self.pump();
+            if let Some(l) = self.err_seen.iter().find(|l| l.contains(needle)) {
+                return Ok(l.clone());
+            }
+            if Instant::now() >= deadline || self.child.try_wait().ok().flatten().is_some() {
+                return Err(format!("never logged `{needle}`\n{}", self.report()));
+            }
+            std::thread::sleep(Duration::from_millis(10));
+        }
+    }
+
+    /// SIGINT, then the exit status (a clean node exits 0 within a few seconds).
+    fn interrupt(&mut self) -> Result<ExitStatus, String> {
+        let pid = self.child.id().to_string();
+        Command::new("kill")
+            .args(["-INT", &pid])
+            .status()
+            .map_err(|e| format!("cannot run kill: {e}"))?;
+        self.wait(Duration::from_secs(10))
+    }
+
+    fn report(&mut self) -> String {
+        self.pump();
+        format!(
+            "--- {} stdout\n{}\n--- stderr\n{}",
+            self.name,
+            self.out_seen.join("\n"),
+            self.err_seen.join("\n")
+        )
+    }
+}
+
+fn expect_success(p: &mut Proc, s: ExitStatus) -> CaseResult {
+    if s.success() {
+        Ok(())
+    } else {
+        Err(format!("exited with {s}\n{}", p.report()))
+    }
+}
+
+/// `stamp=SEC.NSEC` fields of echo lines, in seconds.
+fn stamps(lines: &[String]) -> Vec<f64> {
+    lines
+        .iter()
+        .filter_map(|l| l.split_whitespace().find_map(|w| w.strip_prefix("stamp=")))
+        .filter_map(|s| s.parse::<f64>().ok())
+        .collect()
+}
+
+fn timeout_arg() -> String {
+    WAIT.as_secs().to_string()
+}
+
+// ---------------------------------------------------------------------------------------------
+// Cases: Swan processes only
+
+fn talker_to_echo() -> CaseResult {
+    let mut talker = Proc::spawn(&bin("swan_talker"), &[])?;
+    let mut echo = Proc::spawn(
+        &bin("swan_echo"),
+        &[
+            "/scan",
+            "sensor_msgs/msg/LaserScan",
+            "--count",
+            "5",
+            "--timeout-s",
+            &timeout_arg(),
+        ],
+    )?;
+    let s = echo.wait(WAIT + Duration::from_secs(10))?;
+    expect_success(&mut echo, s)?;
+    let lines: Vec<String> = echo
+        .out_seen
+        .iter()
+        .filter(|l| l.contains("LaserScan"))
+        .cloned()
+        .collect();
+    if lines.len() != 5
+        || !lines
+            .iter()
+            .all(|l| l.contains("beams=1080") && l.contains("frame=laser_front"))
+    {
+        return Err(format!("expected 5 scans of 1080 beams\n{}", echo.report()));
+    }
+    let st = stamps(&lines);
+    if st.windows(2).any(|w| w[1] <= w[0]) {
+        return Err(format!("stamps not increasing: {st:?}"));
+    }
+    let s = talker.interrupt()?;
+    expect_success(&mut talker, s)
+}
+
+fn latched_late_joiner() -> CaseResult {
+    let mut talker = Proc::spawn(
+        &bin("swan_talker"),
+        &[
+            "--ros-args",
+            "-p",
+            "qos:=latched",
+            "-p",
+            "max_count:=3",
+            "-p",
+            "rate_hz:=20",
+            "-r",
+            "scan:=/map_like",
+        ],
+    )?;
+    let line = talker.wait_for_stderr("staying up", WAIT)?;
+    let last: i64 = line
+        .split("last stamp ")
+        .nth(1)
+        .and_then(|r| r.split(';').next())
+        .and_then(|n| n.trim().parse().ok())
+        .ok_or_else(|| format!("no stamp in `{line}`"))?;
+    // Joins after the last sample was published: only durability can bring it. RustDDS may
+    // also deliver older retained samples first; the newest must arrive, and arrive last.
+    let mut echo = Proc::spawn(
+        &bin("swan_echo"),
+        &[
+            "/map_like",
+            "sensor_msgs/LaserScan",
+            "--qos",
+            "latched",
+            "--count",
+            "3",
+            "--timeout-s",
+            "4",
+        ],
+    )?;
+    let _ = echo.wait(Duration::from_secs(15))?;
+    let got = stamps(&echo.out_seen);
+    let want = last as f64 * 1e-9;
+    if got.is_empty() || (got[got.len() - 1] - want).abs() > 1e-6 || got.len() > 3 {
+        return Err(format!(
+            "late joiner got stamps {got:?}, want the last one {want} last\n{}",
+            echo.report()
+        ));
+    }
+    let s = talker.interrupt()?;
+    expect_success(&mut talker, s)
+}
+
+fn sim_time_follows_fast_clock() -> CaseResult {
+    // 5x real time, a /clock message every 2 ms of wall time (10 ms of sim time).
+    let mut clock = Proc::spawn(
+        &bin("swan_clock"),
+        &[
+            "--ros-args",
+            "-p",
+            "speed:=5.0",
+            "-p",
+            "start_s:=5000",
+            "-p",
+            "publish_rate_hz:=500",
+        ],
+    )?;
+    let mut talker = Proc::spawn(
+        &bin("swan_talker"),
+        &[
+            "--ros-args",
+            "-p",
+            "use_sim_time:=true",
+            "-p",
+            "qos:=reliable",
+        ],
+    )?;
+    let mut echo = Proc::spawn(
+        &bin("swan_echo"),
+        &[
+            "/scan",
+            "sensor_msgs/LaserScan",
+            "--qos",
+            "reliable",
+            "--count",
+            "30",
+            "--timeout-s",
+            &timeout_arg(),
+        ],
+    )?;
+    let s = echo.wait(WAIT + Duration::from_secs(10))?;
+    expect_success(&mut echo, s)?;
+    let st = stamps(&echo.out_seen);
+    if st.len() != 30 || st.iter().any(|&t| !(5000.0..6000.0).contains(&t)) {
+        return Err(format!("stamps must be sim time from 5000 s: {st:?}"));
+    }
+    // 10 Hz of *sim* time: 0.1 s apart. A wall-clock loop would give 0.5 s of sim time.
+    let gaps: Vec<f64> = st.windows(2).map(|w| w[1] - w[0]).collect();
+    let mean = (st[29] - st[0]) / 29.0;
+    // Ticks sit on a 0.1 s grid and never come early; each may be late by the /clock spacing.
+    let early = (0..30).any(|k| st[k] - st[0] < k as f64 * 0.1 - 0.03);
+    if !(0.095..0.12).contains(&mean) || early || gaps.iter().any(|&g| !(0.05..0.35).contains(&g)) {
+        return Err(format!(
+            "expected ticks 0.1 s of sim time apart, mean {mean}: {gaps:?}"
+        ));
+    }
+    for p in [&mut talker, &mut clock] {
+        let s = p.interrupt()?;
+        expect_success(p, s)?;
+    }
+    Ok(())
+}
+
+fn sim_time_clock_loop() -> CaseResult {
+    // The clock loops every 2 s of sim time (a looping bag); the loop must restart, not hang.
+    let mut clock = Proc::spawn(
+        &bin("swan_clock"),
+        &[
+            "--ros-args",
+            "-p",
+            "speed:=4.0",
+            "-p",
+            "start_s:=100",
+            "-p",
+            "loop_after_s:=2.0",
+            "-p",
+            "publish_rate_hz:=400",
+        ],
+    )?;
+    let mut talker = Proc::spawn(
+        &bin("swan_talker"),
+        &[
+            "--ros-args",
+            "-p",
+            "use_sim_time:=true",
+            "-p",
+            "qos:=reliable",
+        ],
+    )?;
+    let mut echo = Proc::spawn(
+        &bin("swan_echo"),
+        &[
+            "/scan",
+            "sensor_msgs/LaserScan",
+            "--qos",
+            "reliable",
+            "--count",
+            "45",
+            "--timeout-s",
+            &timeout_arg(),
+        ],
+    )?;
+    let s = echo.wait(WAIT + Duration::from_secs(10))?;
+    expect_success(&mut echo, s)?;
+    let st = stamps(&echo.out_seen);
+    let jumps: Vec<usize> = (1..st.len()).filter(|&i| st[i] < st[i - 1]).collect();
+    let Some(&first_jump) = jumps.first() else {
+        return Err(format!(
+            "45 ticks over more than 4 s of sim time, but no jump back: {st:?}"
+        ));
+    };
+    if st.len() - first_jump < 5 || st.iter().any(|&t| !(100.0..=102.1).contains(&t)) {
+        return Err(format!(
+            "ticks must continue in [100, 102] after a loop: {st:?}"
+        ));
+    }
+    talker.wait_for_stderr("time jumped back", Duration::from_secs(5))?;
+    for p in [&mut talker, &mut clock] {
+        let s = p.interrupt()?;
+        expect_success(p, s)?;
+    }
+    Ok(())
+}
+
+fn remap_and_namespace() -> CaseResult {
+    let mut talker = Proc::spawn(
+        &bin("swan_talker"),
+        &[
+            "--ros-args",
+            "-r",
+            "__ns:=/robot1",
+            "-r",
+            "scan:=scan_front",
+            "-p",
+            "frame_id:=laser_x",
+        ],
+    )?;
+    let mut echo = Proc::spawn(
+        &bin("swan_echo"),
+        &[
+            "/robot1/scan_front",
+            "sensor_msgs/LaserScan",
+            "--count",
+            "2",
+            "--timeout-s",
+            &timeout_arg(),
+        ],
+    )?;
+    let s = echo.wait(WAIT + Duration::from_secs(10))?;
+    expect_success(&mut echo, s)?;
+    if !echo.out_seen.iter().all(|l| l.contains("frame=laser_x")) || echo.out_seen.len() < 2 {
+        return Err(format!(
+            "expected scans from the remapped talker\n{}",
+            echo.report()
+        ));
+    }
+    let s = talker.interrupt()?;
+    expect_success(&mut talker, s)
+}
+
+fn bad_domain_id() -> CaseResult {
+    let out = Command::new(bin("swan_talker"))
+        .env("ROS_DOMAIN_ID", "999")
+        .output()
+        .map_err(|e| e.to_string())?;
+    let err = String::from_utf8_lossy(&out.stderr);
+    if out.status.success() || !err.contains("ROS_DOMAIN_ID=`999`") || !err.contains("[0, 232]") {
+        return Err(format!(
+            "want a failure naming the value and range, got {}: {err}",
+            out.status
+        ));
+    }
+    let out = Command::new(bin("swan_talker"))
+        .env("SWAN_DDS_INTERFACES", "eth9")
+        .output()
+        .map_err(|e| e.to_string())?;
+    let err = String::from_utf8_lossy(&out.stderr);
+    if out.status.success() || !err.contains("eth9") || !err.contains("lo") {
+        return Err(format!(
+            "want a failure naming the interface and the ones there are, got {}: {err}",
+            out.status
+        ));
+    }
+    Ok(())
+}
+
+// ---------------------------------------------------------------------------------------------
+// Cases: interop with Cyclone DDS (an independent implementation)
+
+fn peer(role: &str, ty: &str, topic: &str, count: usize) -> Result<Proc, String> {
+    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/interop/cyclone_peer.py");
+    let script = script.to_string_lossy().into_owned();
+    Proc::spawn(
+        &python(),
+        &[
+            &script,
+            role,
+            ty,
+            "--topic",
+            topic,
+            "--count",
+            &count.to_string(),
+            "--timeout-s",
+            &timeout_arg(),
+        ],
+    )
+}
+
+fn runtime() -> Result<tokio::runtime::Runtime, String> {
+    tokio::runtime::Builder::new_multi_thread()
+        .worker_threads(2)
+        .enable_all()
+        .build()
+        .map_err(|e| format!("tokio: {e}"))
+}
+
+fn swan_node(name: &str) -> Result<Node, String> {
+    let dds = DdsConfig::from_env().map_err(|e| e.to_string())?;
+    Node::builder(name)
+        .dds(dds)
+        .build()
+        .map_err(|e| e.to_string())
+}
+
+fn swan_scan(i: usize) -> LaserScan {
+    let n = 1080;
+    LaserScan {
+        header: swan_ros::convert::header(
+            swan_common::Time::from_nanos(1_000_000_000_000 + i as i64 * 100_000_000),
+            "swan_laser",
+        ),
+        angle_min: -2.0,
+        angle_max: 2.0,
+        angle_increment: 4.0 / (n as f32 - 1.0),
+        time_increment: 1e-5,
+        scan_time: 0.1,
+        range_min: 0.1,
+        range_max: 25.0,
+        ranges: (0..n)
+            .map(|j| {
+                if j == 3 {
+                    f32::INFINITY
+                } else {
+                    0.5 + (j % 97) as f32 * 0.1 + i as f32
+                }
+            })
+            .collect(),
+        intensities: (0..n).map(|j| (j % 5) as f32).collect(),
+    }
+}
+
+fn swan_weights(i: usize) -> PlannerWeights {
+    PlannerWeights {
+        header: swan_ros::convert::header(
+            swan_common::Time::from_nanos(7_000_000_123 + i as i64),
+            "base_link",
+        ),
+        w_time: 1.0,
+        w_feasibility: 2.0 + i as f64,
+        w_yaw_rate: 0.2,
+        w_static: 5.0,
+        w_dynamic: 0.01 * i as f64,
+        source: (i % 3) as u8,
+        reason: format!("swan sample {i} ünïcode"),
+    }
+}
+
+fn decode_hex<M: RosMessage>(line: &str, prefix: &str) -> Result<M, String> {
+    let hex = line
+        .strip_prefix(prefix)
+        .ok_or_else(|| format!("unexpected line `{line}`"))?;
+    if hex.len() % 2 != 0 {
+        return Err(format!("odd hex length in `{line}`"));
+    }
+    let bytes: Result<Vec<u8>, _> = (0..hex.len())
+        .step_by(2)
+        .map(|i| u8::from_str_radix(&hex[i..i + 2], 16))
+        .collect();
+    let bytes = bytes.map_err(|e| format!("bad hex: {e}"))?;
+    swan_msgs::decode::<M>(&bytes)
+        .map_err(|e| format!("cannot decode Cyclone's bytes as {}: {e}", M::type_name()))
+}
+
+const COUNT: usize = 5;
+
+fn swan_to_cyclone<M: RosMessage + PartialEq>(
+    ty: &str,
+    topic: &str,
+    make: fn(usize) -> M,
+) -> CaseResult {
+    let mut sub = peer("sub", ty, topic, COUNT)?;
+    let sent: Vec<M> = (0..COUNT).map(make).collect();
+    let rt = runtime()?;
+    let publish = rt.block_on(async {
+        let node = swan_node("interop_pub")?;
+        let publisher = node
+            .publisher::<M>(topic, Qos::reliable())
+            .map_err(|e| e.to_string())?;
+        publisher
+            .wait_for_subscriptions(1, WAIT)
+            .await
+            .map_err(|e| e.to_string())?;
+        for m in &sent {
+            publisher
+                .publish(m.clone())
+                .await
+                .map_err(|e| e.to_string())?;
+            tokio::time::sleep(Duration::from_millis(20)).await;
+        }
+        // Stay until the reader is done (reliable: repairs may still be in flight).
+        let deadline = Instant::now() + WAIT;
+        while sub.child.try_wait().ok().flatten().is_none() && Instant::now() < deadline {
+            tokio::time::sleep(Duration::from_millis(20)).await;
+        }
+        drop(publisher);
+        Ok::<(), String>(())
+    });
+    rt.shutdown_timeout(Duration::from_secs(2));
+    publish.map_err(|e| format!("{e}\n{}", sub.report()))?;
+    let s = sub.wait(Duration::from_secs(10))?;
+    expect_success(&mut sub, s)?;
+    let got: Vec<M> = sub
+        .out_seen
+        .iter()
+        .filter(|l| l.starts_with("sample "))
+        .map(|l| decode_hex::<M>(l, "sample "))
+        .collect::<Result<_, _>>()?;
+    if got != sent {
+        return Err(format!(
+            "Cyclone received {} samples that differ from the {} sent:\n{got:?}\nvs\n{sent:?}",
+            got.len(),
+            sent.len()
+        ));
+    }
+    Ok(())
+}
+
+fn cyclone_to_swan<M: RosMessage + PartialEq>(ty: &str, topic: &str) -> CaseResult {
+    let rt = runtime()?;
+    let result = rt.block_on(async {
+        let node = swan_node("interop_sub")?;
+        let sub = node
+            .subscription::<M>(topic, Qos::reliable())
+            .map_err(|e| e.to_string())?;
+        let mut publisher = peer("pub", ty, topic, COUNT)?;
+        let mut got = Vec::new();
+        let deadline = tokio::time::Instant::now() + WAIT;
+        while got.len() < COUNT {
+            match tokio::time::timeout_at(deadline, sub.recv()).await {
+                Ok(Ok(r)) => got.push(r.msg),
+                Ok(Err(e)) => return Err(format!("{e}\n{}", publisher.report())),
+                Err(_) => {
+                    return Err(format!(
+                        "received {} of {COUNT}\n{}",
+                        got.len(),
+                        publisher.report()
+                    ));
+                }
+            }
+        }
+        let s = publisher.wait(Duration::from_secs(15))?;
+        expect_success(&mut publisher, s)?;
+        let sent: Vec<M> = publisher
+            .out_seen
+            .iter()
+            .filter(|l| l.starts_with("sent "))
+            .map(|l| decode_hex::<M>(l, "sent "))
+            .collect::<Result<_, _>>()?;
+        if got != sent {
+            return Err(format!(
+                "Swan received samples that differ from what Cyclone sent:\n{got:?}\nvs\n{sent:?}"
+            ));
+        }
+        Ok(())
+    });
+    rt.shutdown_timeout(Duration::from_secs(2));
+    result
+}
