@@ -7,7 +7,9 @@
 //! middleware-free; `swan-ros` wraps these types for DDS and converts them to domain types.
 
 pub mod builtin_interfaces;
+mod byte_seq;
 mod cdr;
+mod counted_seq;
 pub mod defs;
 mod fixed_array;
 pub mod geometry_msgs;

@@ -58,6 +58,7 @@ pub struct OccupancyGrid {
         test,
         proptest(strategy = "crate::arbitrary::small_vec(proptest::num::i8::ANY)")
     )]
+    #[serde(with = "crate::byte_seq")]
     pub data: Vec<i8>,
 }
 

@@ -30,12 +30,14 @@ pub struct LaserScan {
         test,
         proptest(strategy = "crate::arbitrary::small_vec(proptest::num::f32::ANY)")
     )]
+    #[serde(with = "crate::counted_seq")]
     pub ranges: Vec<f32>,
     /// Intensities, device units; empty if the device gives none.
     #[cfg_attr(
         test,
         proptest(strategy = "crate::arbitrary::small_vec(proptest::num::f32::ANY)")
     )]
+    #[serde(with = "crate::counted_seq")]
     pub intensities: Vec<f32>,
 }
 
@@ -51,6 +53,7 @@ pub struct CompressedImage {
         test,
         proptest(strategy = "crate::arbitrary::small_vec(proptest::num::u8::ANY)")
     )]
+    #[serde(with = "crate::byte_seq")]
     pub data: Vec<u8>,
 }
 

@@ -27,6 +27,7 @@ pub struct MeshFile {
         test,
         proptest(strategy = "crate::arbitrary::small_vec(proptest::num::u8::ANY)")
     )]
+    #[serde(with = "crate::byte_seq")]
     pub data: Vec<u8>,
 }
 
