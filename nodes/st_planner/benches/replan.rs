@@ -14,9 +14,7 @@ use std::hint::black_box;
 use std::time::Instant;
 use swan_common::{DVec2, GridMap, Person, PlannerWeights, Pose2, Time};
 use swan_st_planner::fields::{ShapeField, rasterize};
-use swan_st_planner::{
-    Goal, Planner, PlannerInput, PlannerState, RobotState, StPlannerParams,
-};
+use swan_st_planner::{Goal, Planner, PlannerInput, PlannerState, RobotState, StPlannerParams};
 
 /// Deterministic xorshift so the bench needs no RNG crate.
 struct Rng(u64);
@@ -49,7 +47,7 @@ fn scene(seed: u64) -> Scene {
         if p.length() > 10.0 || p.length() < 1.8 {
             continue;
         }
-        let heading = rng.range(-3.14, 3.14);
+        let heading = rng.range(-std::f64::consts::PI, std::f64::consts::PI);
         let speed = rng.range(0.3, 1.3);
         people.push(Person {
             id: people.len() as u64,
@@ -89,7 +87,12 @@ fn input<'a>(
     }
 }
 
-fn warm_state(params: &StPlannerParams, s: &Scene, field: &ShapeField, grid: &GridMap<i8>) -> PlannerState {
+fn warm_state(
+    params: &StPlannerParams,
+    s: &Scene,
+    field: &ShapeField,
+    grid: &GridMap<i8>,
+) -> PlannerState {
     let mut state = PlannerState::default();
     let _ = Planner::update(params, &mut state, input(s, field, grid, Time::ZERO, None));
     state
@@ -152,7 +155,13 @@ fn tail_report(params: &StPlannerParams, field: &ShapeField, grid: &GridMap<i8>)
         let out = Planner::update(
             params,
             &mut st,
-            input(&s2, field, grid, Time::from_secs_f64(0.1), Some(NEW_WEIGHTS)),
+            input(
+                &s2,
+                field,
+                grid,
+                Time::from_secs_f64(0.1),
+                Some(NEW_WEIGHTS),
+            ),
         );
         warm.push(t0.elapsed().as_secs_f64() * 1e3);
         iters.push(out.status.iterations as f64);
@@ -195,7 +204,13 @@ fn bench(c: &mut Criterion) {
                 black_box(Planner::update(
                     &params,
                     &mut st,
-                    input(&s2, &field, &grid, Time::from_secs_f64(0.1), Some(NEW_WEIGHTS)),
+                    input(
+                        &s2,
+                        &field,
+                        &grid,
+                        Time::from_secs_f64(0.1),
+                        Some(NEW_WEIGHTS),
+                    ),
                 ))
             },
             BatchSize::SmallInput,

@@ -142,7 +142,9 @@ impl FootprintModel {
             centre_offset_m: 0.5 * (f.front_m - f.rear_m),
             half_extent_m: half,
             bounding_radius_m: half.length(),
-            circle_offsets_m: (0..n).map(|k| -f.rear_m + (k as f64 + 0.5) * step).collect(),
+            circle_offsets_m: (0..n)
+                .map(|k| -f.rear_m + (k as f64 + 0.5) * step)
+                .collect(),
             circle_radius_m: (0.25 * step * step + half.y * half.y).sqrt(),
         }
     }
@@ -150,7 +152,13 @@ impl FootprintModel {
     /// Signed distance between the rectangle at `(p, h)` and a disc, with the gradients with
     /// respect to the disc centre and to the heading vector (the one for `p` is minus the first).
     #[inline]
-    pub fn disc_distance(&self, p: DVec2, h: DVec2, centre: DVec2, radius: f64) -> (f64, DVec2, DVec2) {
+    pub fn disc_distance(
+        &self,
+        p: DVec2,
+        h: DVec2,
+        centre: DVec2,
+        radius: f64,
+    ) -> (f64, DVec2, DVec2) {
         let w = centre - p;
         let perp = DVec2::new(-h.y, h.x);
         let q = DVec2::new(h.dot(w) - self.centre_offset_m, perp.dot(w));
@@ -344,7 +352,8 @@ impl<'a> Problem<'a> {
         self.terms.jerk = self.minco.jerk_energy();
         if self.mask.jerk {
             cost += self.terms.jerk;
-            self.minco.add_jerk_energy_grad(1.0, &mut self.gc, &mut self.gt);
+            self.minco
+                .add_jerk_energy_grad(1.0, &mut self.gc, &mut self.gt);
         }
         self.terms.time_s = self.durations.iter().sum();
         if self.mask.time {
@@ -623,7 +632,11 @@ mod tests {
         let f0 = pb.evaluate(&x, &mut g);
         assert!(f0.is_finite());
         if expect_active {
-            assert!(f0 > 1e-6, "term inactive in the test scene: {f0} {:?}", pb.terms());
+            assert!(
+                f0 > 1e-6,
+                "term inactive in the test scene: {f0} {:?}",
+                pb.terms()
+            );
         }
         let mut gtmp = vec![0.0; x.len()];
         for i in 0..x.len() {
@@ -650,37 +663,72 @@ mod tests {
 
     #[test]
     fn gradient_jerk() {
-        check_gradient(only(|m| m.jerk = true), PlannerWeights::default(), 0.3, true);
+        check_gradient(
+            only(|m| m.jerk = true),
+            PlannerWeights::default(),
+            0.3,
+            true,
+        );
     }
 
     #[test]
     fn gradient_time() {
-        check_gradient(only(|m| m.time = true), PlannerWeights::default(), 0.3, true);
+        check_gradient(
+            only(|m| m.time = true),
+            PlannerWeights::default(),
+            0.3,
+            true,
+        );
     }
 
     #[test]
     fn gradient_feasibility() {
-        check_gradient(only(|m| m.feasibility = true), PlannerWeights::default(), 0.3, true);
+        check_gradient(
+            only(|m| m.feasibility = true),
+            PlannerWeights::default(),
+            0.3,
+            true,
+        );
     }
 
     #[test]
     fn gradient_yaw_rate() {
-        check_gradient(only(|m| m.yaw_rate = true), PlannerWeights::default(), 0.3, true);
+        check_gradient(
+            only(|m| m.yaw_rate = true),
+            PlannerWeights::default(),
+            0.3,
+            true,
+        );
     }
 
     #[test]
     fn gradient_static() {
-        check_gradient(only(|m| m.static_obstacle = true), PlannerWeights::default(), 0.3, true);
+        check_gradient(
+            only(|m| m.static_obstacle = true),
+            PlannerWeights::default(),
+            0.3,
+            true,
+        );
     }
 
     #[test]
     fn gradient_dynamic() {
-        check_gradient(only(|m| m.dynamic_obstacle = true), PlannerWeights::default(), 0.3, true);
+        check_gradient(
+            only(|m| m.dynamic_obstacle = true),
+            PlannerWeights::default(),
+            0.3,
+            true,
+        );
     }
 
     #[test]
     fn gradient_whole_objective() {
-        check_gradient(TermMask::ALL, PlannerWeights::from_array([0.7, 1.3, 0.4, 1.8, 2.0]), 1.1, true);
+        check_gradient(
+            TermMask::ALL,
+            PlannerWeights::from_array([0.7, 1.3, 0.4, 1.8, 2.0]),
+            1.1,
+            true,
+        );
     }
 
     proptest! {
@@ -695,9 +743,11 @@ mod tests {
     #[test]
     fn curvature_is_penalised_in_feasibility() {
         // A tight turn at walking speed exceeds the steering limit only through curvature.
-        let mut params = StPlannerParams::default();
-        params.v_th_mps = 10.0;
-        params.a_th_mps2 = 10.0;
+        let params = StPlannerParams {
+            v_th_mps: 10.0,
+            a_th_mps2: 10.0,
+            ..Default::default()
+        };
         let field = ShapeField::open();
         let head = BoundaryState {
             position_m: DVec2::ZERO,
@@ -709,7 +759,16 @@ mod tests {
             velocity_mps: DVec2::new(-0.5, 0.0),
             acceleration_mps2: DVec2::ZERO,
         };
-        let mut pb = Problem::new(&params, &PlannerWeights::default(), head, tail, DVec2::X, 2, &[], &field);
+        let mut pb = Problem::new(
+            &params,
+            &PlannerWeights::default(),
+            head,
+            tail,
+            DVec2::X,
+            2,
+            &[],
+            &field,
+        );
         pb.mask = only(|m| m.feasibility = true);
         let x = pb.pack(&[DVec2::new(0.5, 0.5)], &[1.6, 1.6]);
         let mut g = vec![0.0; x.len()];

@@ -120,7 +120,10 @@ mod tests {
         assert!((d - 5.0).abs() < 1e-12);
         let (d, g) = box_signed_distance(DVec2::new(0.0, -0.8), DVec2::ZERO, DVec2::new(1.0, 1.0));
         assert!((d + 0.2).abs() < 1e-12 && (g + DVec2::Y).length() < 1e-12);
-        assert_eq!(ShapeField::open().distance_and_gradient(DVec2::ZERO).0, FAR_M);
+        assert_eq!(
+            ShapeField::open().distance_and_gradient(DVec2::ZERO).0,
+            FAR_M
+        );
     }
 
     proptest! {

@@ -10,7 +10,9 @@ use swan_common::GridMap;
 
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum FrontEndError {
-    #[error("costmap is malformed: {width} x {height} cells, {len} values, resolution {resolution_m} m")]
+    #[error(
+        "costmap is malformed: {width} x {height} cells, {len} values, resolution {resolution_m} m"
+    )]
     BadGrid {
         width: usize,
         height: usize,
@@ -268,7 +270,11 @@ pub fn plan_path(
                 continue;
             }
             // No corner cutting between two blocked cells.
-            if dx != 0 && dy != 0 && (occ.blocked(cx as i32 + dx, cy as i32) || occ.blocked(cx as i32, cy as i32 + dy)) {
+            if dx != 0
+                && dy != 0
+                && (occ.blocked(cx as i32 + dx, cy as i32)
+                    || occ.blocked(cx as i32, cy as i32 + dy))
+            {
                 continue;
             }
             let ng = g_cost[c] + step * res;
@@ -294,13 +300,14 @@ pub fn plan_path(
         cells.push(cur);
     }
     cells.reverse();
-    let mut raw: Vec<DVec2> = cells.iter().map(|&c| grid.cell_centre(c % w, c / w)).collect();
+    let mut raw: Vec<DVec2> = cells
+        .iter()
+        .map(|&c| grid.cell_centre(c % w, c / w))
+        .collect();
     raw[0] = start;
     let reached_goal = found && goal_exact;
-    if found {
-        if let Some(last) = raw.last_mut() {
-            *last = target;
-        }
+    if found && let Some(last) = raw.last_mut() {
+        *last = target;
     }
     if raw.len() == 1 && found {
         raw.push(target);
@@ -345,15 +352,15 @@ fn nearest_free(
         }
         // Chebyshev rings: a free cell on this ring may still be farther (Euclidean) than one
         // on a later ring, until the ring index passes the best distance.
-        if let Some((c, d)) = best_overall {
-            if (r as f64) > d {
-                return Some(c);
-            }
+        if let Some((c, d)) = best_overall
+            && (r as f64) > d
+        {
+            return Some(c);
         }
-        if let Some((c, d)) = best {
-            if best_overall.is_none_or(|(_, bd)| d < bd) {
-                best_overall = Some((c, d));
-            }
+        if let Some((c, d)) = best
+            && best_overall.is_none_or(|(_, bd)| d < bd)
+        {
+            best_overall = Some((c, d));
         }
     }
     best_overall.map(|(c, _)| c)
@@ -405,7 +412,9 @@ pub fn trapezoid_time(s: f64, len: f64, v0: f64, v1: f64, vmax: f64, a: f64) -> 
     let mut vp = vmax;
     if s_acc + s_dec > len {
         // Triangular profile: peak speed where acceleration and deceleration meet.
-        vp = ((2.0 * a * len + v0 * v0 + v1 * v1) / 2.0).sqrt().max(v0.max(v1));
+        vp = ((2.0 * a * len + v0 * v0 + v1 * v1) / 2.0)
+            .sqrt()
+            .max(v0.max(v1));
         s_acc = ((vp * vp - v0 * v0) / (2.0 * a)).max(0.0);
         s_dec = ((vp * vp - v1 * v1) / (2.0 * a)).max(0.0);
     }
@@ -433,7 +442,8 @@ pub fn initial_guess(
     v_end: f64,
 ) -> (Vec<DVec2>, Vec<f64>) {
     let len = polyline_length(points);
-    let n = ((len / params.piece_length_m).ceil() as usize).clamp(1, params.max_pieces.max(1) as usize);
+    let n =
+        ((len / params.piece_length_m).ceil() as usize).clamp(1, params.max_pieces.max(1) as usize);
     let (vmax, a) = (params.v_th_mps, params.a_th_mps2);
     let mut waypoints = Vec::with_capacity(n.saturating_sub(1));
     let mut durations = Vec::with_capacity(n);
@@ -470,7 +480,13 @@ mod tests {
     #[test]
     fn straight_in_open_grid() {
         let grid = rasterize(&ShapeField::open(), DVec2::new(-5.0, -5.0), 0.1, 100, 100);
-        let p = plan_path(&params(), &grid, DVec2::new(-3.0, 0.0), DVec2::new(3.0, 1.0)).expect("plans");
+        let p = plan_path(
+            &params(),
+            &grid,
+            DVec2::new(-3.0, 0.0),
+            DVec2::new(3.0, 1.0),
+        )
+        .expect("plans");
         assert!(p.reached_goal);
         assert_eq!(p.points.len(), 2, "{:?}", p.points);
         assert!((p.points[1] - DVec2::new(3.0, 1.0)).length() < 1e-9);
@@ -480,7 +496,13 @@ mod tests {
     fn goes_around_a_wall() {
         let f = ShapeField::open().with_box(DVec2::new(-0.2, -3.0), DVec2::new(0.2, 5.0));
         let grid = rasterize(&f, DVec2::new(-5.0, -5.0), 0.1, 100, 100);
-        let p = plan_path(&params(), &grid, DVec2::new(-3.0, 0.0), DVec2::new(3.0, 0.0)).expect("plans");
+        let p = plan_path(
+            &params(),
+            &grid,
+            DVec2::new(-3.0, 0.0),
+            DVec2::new(3.0, 0.0),
+        )
+        .expect("plans");
         assert!(p.reached_goal);
         // Every point of the path keeps the robot's half width from the wall.
         let pts: Vec<DVec2> = (0..=200)
@@ -497,13 +519,25 @@ mod tests {
     fn goal_in_obstacle_and_outside() {
         let f = ShapeField::open().with_disc(DVec2::new(3.0, 0.0), 1.0);
         let grid = rasterize(&f, DVec2::new(-5.0, -5.0), 0.1, 100, 100);
-        let p = plan_path(&params(), &grid, DVec2::new(-3.0, 0.0), DVec2::new(3.0, 0.0)).expect("plans");
+        let p = plan_path(
+            &params(),
+            &grid,
+            DVec2::new(-3.0, 0.0),
+            DVec2::new(3.0, 0.0),
+        )
+        .expect("plans");
         assert!(!p.reached_goal);
         let end = *p.points.last().expect("non-empty");
         // The nearest free cell to the goal: just outside the inflated disc.
         let clearance = f.distance_and_gradient_pub(end);
         assert!(clearance > 0.25 && clearance < 0.5, "{end} at {clearance}");
-        let p = plan_path(&params(), &grid, DVec2::new(-3.0, 0.0), DVec2::new(-30.0, 0.0)).expect("plans");
+        let p = plan_path(
+            &params(),
+            &grid,
+            DVec2::new(-3.0, 0.0),
+            DVec2::new(-30.0, 0.0),
+        )
+        .expect("plans");
         assert!(!p.reached_goal);
         assert!(p.points.last().expect("non-empty").x < -4.8);
         assert!(matches!(
@@ -527,7 +561,13 @@ mod tests {
             .with_box(DVec2::new(1.0, -2.0), DVec2::new(5.0, -1.7))
             .with_box(DVec2::new(1.0, 1.7), DVec2::new(5.0, 2.0));
         let grid = rasterize(&f, DVec2::new(-5.0, -5.0), 0.1, 100, 100);
-        let p = plan_path(&params(), &grid, DVec2::new(-3.0, 0.0), DVec2::new(3.0, 0.0)).expect("plans");
+        let p = plan_path(
+            &params(),
+            &grid,
+            DVec2::new(-3.0, 0.0),
+            DVec2::new(3.0, 0.0),
+        )
+        .expect("plans");
         assert!(!p.reached_goal);
         let end = *p.points.last().expect("non-empty");
         // Outside the ring, at the inflated ring's distance from the goal.

@@ -111,7 +111,7 @@ where
 
     while iterations < s.max_iterations {
         let mut gd = dot(&g, &d);
-        if !(gd < 0.0) {
+        if gd.is_nan() || gd >= 0.0 {
             s_hist.clear();
             y_hist.clear();
             rho.clear();
@@ -144,7 +144,11 @@ where
                     break;
                 }
             }
-            alpha = if hi.is_finite() { 0.5 * (lo + hi) } else { 2.0 * lo };
+            alpha = if hi.is_finite() {
+                0.5 * (lo + hi)
+            } else {
+                2.0 * lo
+            };
             if hi.is_finite() && hi - lo <= 1e-14 * hi.max(1e-300) {
                 break;
             }
@@ -208,7 +212,9 @@ where
         for j in (0..k).rev() {
             let a = rho[j] * dot(&s_hist[j], &d);
             alpha_buf[j] = a;
-            d.iter_mut().zip(&y_hist[j]).for_each(|(di, yi)| *di -= a * yi);
+            d.iter_mut()
+                .zip(&y_hist[j])
+                .for_each(|(di, yi)| *di -= a * yi);
         }
         if k > 0 {
             let yk = &y_hist[k - 1];
@@ -218,7 +224,9 @@ where
         for j in 0..k {
             let b = rho[j] * dot(&y_hist[j], &d);
             let a = alpha_buf[j];
-            d.iter_mut().zip(&s_hist[j]).for_each(|(di, si)| *di += (a - b) * si);
+            d.iter_mut()
+                .zip(&s_hist[j])
+                .for_each(|(di, si)| *di += (a - b) * si);
         }
         step0 = 1.0;
         if k == 0 {
@@ -259,7 +267,10 @@ mod tests {
             &settings(),
         );
         assert_eq!(r.stop, LbfgsStop::GradientSmall, "{r:?}");
-        assert!((x[0] - 1.0).abs() < 1e-5 && (x[1] - 1.0).abs() < 1e-5, "{x:?}");
+        assert!(
+            (x[0] - 1.0).abs() < 1e-5 && (x[1] - 1.0).abs() < 1e-5,
+            "{x:?}"
+        );
     }
 
     /// The weak-Wolfe search makes progress on a nonsmooth function (|x| + 2|y|), where the

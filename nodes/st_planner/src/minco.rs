@@ -8,6 +8,9 @@
 //! `dK/dq = G[waypoint rows]` and `dK/dT_i = dK/dT_i|_c - tr(G^T dA/dT_i c)` with the adjoint
 //! `A^T G = dK/dc`, so one factorisation serves both the coefficients and the gradient.
 
+// Band-matrix index arithmetic reads as the math it implements; iterators would hide it.
+#![allow(clippy::needless_range_loop)]
+
 use glam::DVec2;
 use swan_common::PolyPiece;
 
@@ -62,7 +65,7 @@ impl BandMatrix {
         let n = self.n;
         for k in 0..n {
             let pivot = self.get(k, k);
-            if !(pivot.abs() > 1e-300) || !pivot.is_finite() {
+            if !pivot.is_finite() || pivot.abs() <= 1e-300 {
                 return Err(MincoError::Singular { row: k, pivot });
             }
             let i_end = (k + BAND).min(n - 1);

@@ -240,7 +240,7 @@ impl NodeParams for StPlannerParams {
         let f = &self.footprint;
         check_range("footprint.front_m", f.front_m, -5.0, 5.0)?;
         check_range("footprint.rear_m", f.rear_m, -5.0, 5.0)?;
-        if !(f.length_m() > 0.0) {
+        if f.length_m().is_nan() || f.length_m() <= 0.0 {
             return Err(Violation::new(
                 "footprint.front_m",
                 f.front_m,
@@ -262,10 +262,25 @@ impl NodeParams for StPlannerParams {
         check_range("scales.static_obstacle", s.static_obstacle, 0.0, 1e6)?;
         check_range("scales.dynamic_obstacle", s.dynamic_obstacle, 0.0, 1e6)?;
         check_range("smooth_l1_eps", self.smooth_l1_eps, 1e-9, 1.0)?;
-        check_range("collision_penalty_factor", self.collision_penalty_factor, 0.0, 1e4)?;
+        check_range(
+            "collision_penalty_factor",
+            self.collision_penalty_factor,
+            0.0,
+            1e4,
+        )?;
         check_range("hard_clearance_m", self.hard_clearance_m, 0.0, 2.0)?;
-        check_range("yaw_rate_speed_eps_mps", self.yaw_rate_speed_eps_mps, 1e-4, 1.0)?;
-        check_range("heading_speed_eps_mps", self.heading_speed_eps_mps, 1e-4, 1.0)?;
+        check_range(
+            "yaw_rate_speed_eps_mps",
+            self.yaw_rate_speed_eps_mps,
+            1e-4,
+            1.0,
+        )?;
+        check_range(
+            "heading_speed_eps_mps",
+            self.heading_speed_eps_mps,
+            1e-4,
+            1.0,
+        )?;
         check_range("min_start_speed_mps", self.min_start_speed_mps, 0.0, 1.0)?;
         check_range_int("static_circles", self.static_circles, 0, 16)?;
         check_range_int("samples_per_piece", self.samples_per_piece, 2, 128)?;
@@ -283,7 +298,12 @@ impl NodeParams for StPlannerParams {
             1.0,
         )?;
         check_range_int("solver.past_iterations", o.past_iterations, 1, 100)?;
-        check_range_int("solver.max_line_search_steps", o.max_line_search_steps, 1, 200)?;
+        check_range_int(
+            "solver.max_line_search_steps",
+            o.max_line_search_steps,
+            1,
+            200,
+        )?;
         check_range("solver.armijo_c1", o.armijo_c1, 1e-12, 0.5)?;
         if !(o.wolfe_c2 > o.armijo_c1 && o.wolfe_c2 < 1.0) {
             return Err(Violation::new(
@@ -293,14 +313,34 @@ impl NodeParams for StPlannerParams {
             ));
         }
         let fe = &self.front_end;
-        check_range_int("front_end.occupied_threshold", fe.occupied_threshold, 1, 100)?;
+        check_range_int(
+            "front_end.occupied_threshold",
+            fe.occupied_threshold,
+            1,
+            100,
+        )?;
         check_range_int("front_end.max_expansions", fe.max_expansions, 1, 10_000_000)?;
-        check_range("front_end.inflation_margin_m", fe.inflation_margin_m, 0.0, 2.0)?;
+        check_range(
+            "front_end.inflation_margin_m",
+            fe.inflation_margin_m,
+            0.0,
+            2.0,
+        )?;
         let r = &self.replan;
         check_positive("replan.tracking_error_m", r.tracking_error_m)?;
         check_range("replan.period_s", r.period_s, 0.0, 3600.0)?;
-        check_range("replan.collision_check_dt_s", r.collision_check_dt_s, 1e-3, 1.0)?;
-        check_range("replan.collision_horizon_s", r.collision_horizon_s, 0.0, 60.0)?;
+        check_range(
+            "replan.collision_check_dt_s",
+            r.collision_check_dt_s,
+            1e-3,
+            1.0,
+        )?;
+        check_range(
+            "replan.collision_horizon_s",
+            r.collision_horizon_s,
+            0.0,
+            60.0,
+        )?;
         check_range("replan.collision_margin_m", r.collision_margin_m, -1.0, 2.0)?;
         check_positive("replan.goal_tolerance_m", r.goal_tolerance_m)?;
         check_range(
@@ -322,7 +362,9 @@ mod tests {
 
     #[test]
     fn defaults_are_valid_and_load() {
-        StPlannerParams::default().validate().expect("defaults valid");
+        StPlannerParams::default()
+            .validate()
+            .expect("defaults valid");
         let loaded = load::<StPlannerParams>("st_planner", "/", &[], &[]).expect("loads");
         assert_eq!(loaded.params, StPlannerParams::default());
     }

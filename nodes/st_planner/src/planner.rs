@@ -330,7 +330,10 @@ pub fn braking_trajectory(robot: &RobotState, decel_mps2: f64, now: Time) -> Pol
     } else {
         PolyPiece {
             duration_s: 0.5,
-            coeffs: [[p0.x, 0.0, 0.0, 0.0, 0.0, 0.0], [p0.y, 0.0, 0.0, 0.0, 0.0, 0.0]],
+            coeffs: [
+                [p0.x, 0.0, 0.0, 0.0, 0.0, 0.0],
+                [p0.y, 0.0, 0.0, 0.0, 0.0, 0.0],
+            ],
         }
     };
     PolyTrajectory {
@@ -385,7 +388,9 @@ pub fn optimise(
     let mut g = vec![0.0; x.len()];
     let cost = problem.evaluate(&x, &mut g);
     let terms = problem.terms();
-    let pieces = problem.pieces_of(&x).map_err(|_| FailureReason::NonFinite)?;
+    let pieces = problem
+        .pieces_of(&x)
+        .map_err(|_| FailureReason::NonFinite)?;
     let (waypoints, durations) = problem.decode(&x);
     let trajectory = PolyTrajectory {
         start_time: now,
@@ -507,7 +512,8 @@ impl Planner {
         let robot_pos = robot.pose.position();
         let robot_heading = robot.pose.heading();
         if (robot_pos - goal.position_m).length() <= params.replan.goal_tolerance_m
-            && robot.velocity_mps.length() <= params.replan.goal_speed_tolerance_mps.max(goal.speed_mps)
+            && robot.velocity_mps.length()
+                <= params.replan.goal_speed_tolerance_mps.max(goal.speed_mps)
         {
             status.goal_reached = true;
             return Self::output(state, status);
@@ -541,10 +547,11 @@ impl Planner {
         } else {
             trigger(ReplanReason::Initial);
         }
-        if let Some(last) = state.last_replan {
-            if params.replan.period_s > 0.0 && now - last >= params.replan.period_s {
-                trigger(ReplanReason::Periodic);
-            }
+        if let Some(last) = state.last_replan
+            && params.replan.period_s > 0.0
+            && now - last >= params.replan.period_s
+        {
+            trigger(ReplanReason::Periodic);
         }
         if state.plan.is_none() {
             reason = Some(ReplanReason::Initial);
@@ -563,15 +570,13 @@ impl Planner {
             velocity_mps: robot.velocity_mps,
             acceleration_mps2: robot.acceleration_mps2,
         };
-        if tracking_ok {
-            if let Some(plan) = &state.plan {
-                let st = plan.trajectory.eval_rel(now - plan.trajectory.start_time);
-                head = BoundaryState {
-                    position_m: st.position_m,
-                    velocity_mps: st.velocity_mps,
-                    acceleration_mps2: st.acceleration_mps2,
-                };
-            }
+        if tracking_ok && let Some(plan) = &state.plan {
+            let st = plan.trajectory.eval_rel(now - plan.trajectory.start_time);
+            head = BoundaryState {
+                position_m: st.position_m,
+                velocity_mps: st.velocity_mps,
+                acceleration_mps2: st.acceleration_mps2,
+            };
         }
         // The flat output's heading at the start must be the robot's yaw: enforce a minimal
         // forward speed along it (a car cannot move sideways, nor turn on the spot).
@@ -642,7 +647,8 @@ impl Planner {
                 // A plan to a stand-in for an unreachable goal is redone from the front end.
                 !p.braking
                     && (p.goal.position_m - goal.position_m).length() <= params.replan.goal_change_m
-                    && (p.tail.position_m - p.goal.position_m).length() <= params.replan.goal_change_m
+                    && (p.tail.position_m - p.goal.position_m).length()
+                        <= params.replan.goal_change_m
             })
             .and_then(|p| shift_plan(params, p, now).map(|(q, t)| (q, t, p.tail)));
         if let Some((wq, wt, wtail)) = &warm {
@@ -690,10 +696,10 @@ impl Planner {
                 let mut best: Option<Solution> = None;
                 for pts in detours(&guess.points, position_m, offset) {
                     let (dq, dt) = timed(&pts);
-                    if let Ok(sol) = attempt(&dq, &dt, cold_tail, &mut status) {
-                        if best.as_ref().is_none_or(|b| sol.cost < b.cost) {
-                            best = Some(sol);
-                        }
+                    if let Ok(sol) = attempt(&dq, &dt, cold_tail, &mut status)
+                        && best.as_ref().is_none_or(|b| sol.cost < b.cost)
+                    {
+                        best = Some(sol);
                     }
                 }
                 if let Some(sol) = best {
@@ -835,7 +841,11 @@ impl Planner {
                 Err(e) => status.front_end_error = Some(e),
             }
         }
-        let v_end = if reachable.is_some() { 0.0 } else { goal.speed_mps };
+        let v_end = if reachable.is_some() {
+            0.0
+        } else {
+            goal.speed_mps
+        };
         Some(ColdGuess {
             points,
             v_start: head.velocity_mps.length(),
@@ -884,7 +894,11 @@ fn detours(points: &[DVec2], at: DVec2, offset_m: f64) -> [Vec<DVec2>; 2] {
     for (i, w) in points.windows(2).enumerate() {
         let d = w[1] - w[0];
         let l2 = d.length_squared();
-        let s = if l2 > 0.0 { ((at - w[0]).dot(d) / l2).clamp(0.0, 1.0) } else { 0.0 };
+        let s = if l2 > 0.0 {
+            ((at - w[0]).dot(d) / l2).clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
         let proj = w[0] + d * s;
         let dist = (proj - at).length();
         if dist < best.0 {

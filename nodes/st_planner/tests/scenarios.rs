@@ -2,7 +2,9 @@
 //! pedestrian, a narrow door, a dead end; extreme weights; malformed input; the replanning
 //! triggers and fallbacks.
 
-use swan_common::{DVec2, DistanceField, GridMap, Person, PlannerWeights, PolyTrajectory, Pose2, Time};
+use swan_common::{
+    DVec2, DistanceField, GridMap, Person, PlannerWeights, PolyTrajectory, Pose2, Time,
+};
 use swan_st_planner::cost::MovingDisc;
 use swan_st_planner::fields::{ShapeField, rasterize};
 use swan_st_planner::planner::{PlanSource, first_collision};
@@ -147,7 +149,15 @@ fn robot_corners(params: &StPlannerParams, pose: &Pose2) -> Vec<DVec2> {
 
 fn assert_plan_clear(params: &StPlannerParams, world: &World, tr: &PolyTrajectory, heading: DVec2) {
     tr.validate().expect("valid trajectory");
-    let c = first_collision(params, tr, 0.0, tr.duration_s(), heading, &world.discs_at(0.0), &world.field);
+    let c = first_collision(
+        params,
+        tr,
+        0.0,
+        tr.duration_s(),
+        heading,
+        &world.discs_at(0.0),
+        &world.field,
+    );
     assert!(c.is_none(), "plan collides: {c:?}");
 }
 
@@ -158,7 +168,11 @@ fn head_on_pedestrian_in_corridor() {
     let goal = Goal::stop_at(DVec2::new(10.0, 0.0));
     let robot = robot_at(0.0, 0.0, 0.0, 0.5);
     let mut state = PlannerState::default();
-    let out = Planner::update(&params, &mut state, world.input(Time::ZERO, robot, Some(goal)));
+    let out = Planner::update(
+        &params,
+        &mut state,
+        world.input(Time::ZERO, robot, Some(goal)),
+    );
     assert!(out.status.success, "{:?}", out.status);
     assert_eq!(out.status.replan_reason, Some(ReplanReason::Initial));
     let tr = out.trajectory.expect("plan");
@@ -166,9 +180,13 @@ fn head_on_pedestrian_in_corridor() {
     let end = tr.eval_rel(tr.duration_s()).position_m;
     assert!((end - goal.position_m).length() < 1e-6);
 
-    let (last, min_person, min_wall, failures, reached) = closed_loop(&params, &world, robot, goal, 25.0);
+    let (last, min_person, min_wall, failures, reached) =
+        closed_loop(&params, &world, robot, goal, 25.0);
     assert!(reached, "goal not reached, robot at {:?}", last.pose);
-    assert!(min_person > 0.0, "touched the pedestrian: clearance {min_person}");
+    assert!(
+        min_person > 0.0,
+        "touched the pedestrian: clearance {min_person}"
+    );
     assert!(min_wall > 0.0, "touched the wall: clearance {min_wall}");
     assert_eq!(failures, 0);
 }
@@ -182,7 +200,10 @@ fn crossing_pedestrian() {
     let robot = robot_at(0.0, 0.0, 0.0, 0.5);
     let (last, min_person, _, failures, reached) = closed_loop(&params, &world, robot, goal, 25.0);
     assert!(reached, "goal not reached, robot at {:?}", last.pose);
-    assert!(min_person > 0.0, "touched the pedestrian: clearance {min_person}");
+    assert!(
+        min_person > 0.0,
+        "touched the pedestrian: clearance {min_person}"
+    );
     assert_eq!(failures, 0);
 }
 
@@ -198,13 +219,20 @@ fn narrow_door() {
     let goal = Goal::stop_at(DVec2::new(8.0, 0.3));
     let robot = robot_at(0.0, -1.0, 0.0, 0.0);
     let mut state = PlannerState::default();
-    let out = Planner::update(&params, &mut state, world.input(Time::ZERO, robot, Some(goal)));
+    let out = Planner::update(
+        &params,
+        &mut state,
+        world.input(Time::ZERO, robot, Some(goal)),
+    );
     assert!(out.status.success, "{:?}", out.status);
     assert_eq!(out.status.front_end_reached_goal, Some(true));
     assert_plan_clear(&params, &world, &out.trajectory.expect("plan"), DVec2::X);
     let (last, _, min_wall, _, reached) = closed_loop(&params, &world, robot, goal, 30.0);
     assert!(reached, "goal not reached, robot at {:?}", last.pose);
-    assert!(min_wall > 0.0, "touched the door frame: clearance {min_wall}");
+    assert!(
+        min_wall > 0.0,
+        "touched the door frame: clearance {min_wall}"
+    );
 }
 
 #[test]
@@ -216,7 +244,11 @@ fn dead_end_stops_short_without_collision() {
     let goal = Goal::stop_at(DVec2::new(9.0, 0.0));
     let robot = robot_at(0.0, 0.0, 0.0, 0.5);
     let mut state = PlannerState::default();
-    let out = Planner::update(&params, &mut state, world.input(Time::ZERO, robot, Some(goal)));
+    let out = Planner::update(
+        &params,
+        &mut state,
+        world.input(Time::ZERO, robot, Some(goal)),
+    );
     assert!(out.status.success, "{:?}", out.status);
     assert_eq!(out.status.front_end_reached_goal, Some(false));
     let tr = out.trajectory.expect("plan");
@@ -225,7 +257,11 @@ fn dead_end_stops_short_without_collision() {
     assert!(end.x < 6.0 - 0.3, "ends at {end}, in or behind the wall");
     let (last, _, min_wall, _, _) = closed_loop(&params, &world, robot, goal, 20.0);
     assert!(min_wall > 0.0, "touched the wall: clearance {min_wall}");
-    assert!(last.velocity_mps.length() < 0.05, "still moving at {:?}", last.velocity_mps);
+    assert!(
+        last.velocity_mps.length() < 0.05,
+        "still moving at {:?}",
+        last.velocity_mps
+    );
 }
 
 #[test]
@@ -233,7 +269,10 @@ fn extreme_weights_never_nan_or_panic() {
     let params = StPlannerParams::default();
     let world = World::new(
         corridor(),
-        vec![person(1, 6.0, 0.2, -0.8, 0.0), person(2, 4.0, -1.0, 0.0, 0.5)],
+        vec![
+            person(1, 6.0, 0.2, -0.8, 0.0),
+            person(2, 4.0, -1.0, 0.0, 0.5),
+        ],
     );
     let goal = Goal::stop_at(DVec2::new(10.0, 0.0));
     let robot = robot_at(0.0, 0.0, 0.0, 0.8);
@@ -246,14 +285,25 @@ fn extreme_weights_never_nan_or_panic() {
         }
         for weights in sets {
             let mut state = PlannerState::new(weights);
-            let out = Planner::update(&params, &mut state, world.input(Time::ZERO, robot, Some(goal)));
+            let out = Planner::update(
+                &params,
+                &mut state,
+                world.input(Time::ZERO, robot, Some(goal)),
+            );
             let tr = out.trajectory.expect("a plan or a braking trajectory");
             tr.validate().expect("finite trajectory");
             if out.status.success {
-                assert!(out.status.terms.is_finite(), "{weights:?}: {:?}", out.status.terms);
+                assert!(
+                    out.status.terms.is_finite(),
+                    "{weights:?}: {:?}",
+                    out.status.terms
+                );
                 assert!(out.status.cost.is_finite());
             } else {
-                assert!(matches!(out.status.source, PlanSource::Braking | PlanSource::KeptPrevious));
+                assert!(matches!(
+                    out.status.source,
+                    PlanSource::Braking | PlanSource::KeptPrevious
+                ));
             }
         }
     }
@@ -267,25 +317,41 @@ fn malformed_input_is_handled() {
     let mut state = PlannerState::default();
 
     // No goal yet: nothing to do.
-    let out = Planner::update(&params, &mut state, world.input(Time::ZERO, robot_at(0.0, 0.0, 0.0, 0.0), None));
+    let out = Planner::update(
+        &params,
+        &mut state,
+        world.input(Time::ZERO, robot_at(0.0, 0.0, 0.0, 0.0), None),
+    );
     assert_eq!(out.status.source, PlanSource::None);
     assert!(out.trajectory.is_none());
 
     // NaN robot state: rejected, counted, nothing planned.
     let mut bad = robot_at(0.0, 0.0, 0.0, 0.0);
     bad.velocity_mps.x = f64::NAN;
-    let out = Planner::update(&params, &mut state, world.input(Time::ZERO, bad, Some(goal)));
+    let out = Planner::update(
+        &params,
+        &mut state,
+        world.input(Time::ZERO, bad, Some(goal)),
+    );
     assert_eq!(out.status.rejected_inputs, 1);
     assert!(out.trajectory.is_none());
 
     // Empty people, valid state: plans.
     let robot = robot_at(0.0, 0.0, 0.0, 0.0);
-    let out = Planner::update(&params, &mut state, world.input(Time::ZERO, robot, Some(goal)));
+    let out = Planner::update(
+        &params,
+        &mut state,
+        world.input(Time::ZERO, robot, Some(goal)),
+    );
     assert!(out.status.success, "{:?}", out.status);
 
     // NaN person, NaN weights and a NaN goal: dropped and rejected, the plan stands.
     world.people = vec![person(3, f64::NAN, 0.0, 0.0, 0.0)];
-    let mut input = world.input(Time::from_secs_f64(0.1), robot, Some(Goal::stop_at(DVec2::new(f64::NAN, 1.0))));
+    let mut input = world.input(
+        Time::from_secs_f64(0.1),
+        robot,
+        Some(Goal::stop_at(DVec2::new(f64::NAN, 1.0))),
+    );
     input.weights = Some(PlannerWeights::uniform(f64::NAN));
     let out = Planner::update(&params, &mut state, input);
     assert_eq!(out.status.dropped_people, 1);
@@ -295,14 +361,22 @@ fn malformed_input_is_handled() {
 
     // Goal == start at rest: reached, no replan.
     let mut state = PlannerState::default();
-    let out = Planner::update(&params, &mut state, world.input(Time::ZERO, robot, Some(Goal::stop_at(DVec2::ZERO))));
+    let out = Planner::update(
+        &params,
+        &mut state,
+        world.input(Time::ZERO, robot, Some(Goal::stop_at(DVec2::ZERO))),
+    );
     assert!(out.status.goal_reached);
     assert!(out.status.replan_reason.is_none());
 
     // Goal == start while moving: a finite plan that comes back to it.
     let mut state = PlannerState::default();
     let moving = robot_at(0.0, 0.0, 0.0, 0.8);
-    let out = Planner::update(&params, &mut state, world.input(Time::ZERO, moving, Some(Goal::stop_at(DVec2::ZERO))));
+    let out = Planner::update(
+        &params,
+        &mut state,
+        world.input(Time::ZERO, moving, Some(Goal::stop_at(DVec2::ZERO))),
+    );
     let tr = out.trajectory.expect("plan");
     tr.validate().expect("finite");
 
@@ -322,20 +396,32 @@ fn replans_on_weights_collision_and_tracking_error() {
     let goal = Goal::stop_at(DVec2::new(8.0, 0.0));
     let robot = robot_at(0.0, 0.0, 0.0, 0.5);
     let mut state = PlannerState::default();
-    let out = Planner::update(&params, &mut state, world.input(Time::ZERO, robot, Some(goal)));
+    let out = Planner::update(
+        &params,
+        &mut state,
+        world.input(Time::ZERO, robot, Some(goal)),
+    );
     assert!(out.status.success);
     let tr = out.trajectory.expect("plan");
     let on_plan = |t: f64| {
         let st = tr.eval_rel(t);
         RobotState {
-            pose: Pose2::new(st.position_m.x, st.position_m.y, st.velocity_mps.y.atan2(st.velocity_mps.x)),
+            pose: Pose2::new(
+                st.position_m.x,
+                st.position_m.y,
+                st.velocity_mps.y.atan2(st.velocity_mps.x),
+            ),
             velocity_mps: st.velocity_mps,
             acceleration_mps2: st.acceleration_mps2,
         }
     };
 
     // Nothing new: no replan.
-    let out = Planner::update(&params, &mut state, world.input(Time::from_secs_f64(0.1), on_plan(0.1), None));
+    let out = Planner::update(
+        &params,
+        &mut state,
+        world.input(Time::from_secs_f64(0.1), on_plan(0.1), None),
+    );
     assert_eq!(out.status.replan_reason, None);
     assert_eq!(out.status.source, PlanSource::Unchanged);
 
@@ -344,29 +430,51 @@ fn replans_on_weights_collision_and_tracking_error() {
     input.weights = Some(PlannerWeights::uniform(0.5));
     let out = Planner::update(&params, &mut state, input);
     assert_eq!(out.status.replan_reason, Some(ReplanReason::NewWeights));
-    assert!(out.status.warm_started && out.status.success, "{:?}", out.status);
+    assert!(
+        out.status.warm_started && out.status.success,
+        "{:?}",
+        out.status
+    );
     let tr2 = out.trajectory.expect("plan");
 
     // A person steps onto the plan: predicted collision, replanned around.
     let p = tr2.eval_rel(2.0).position_m;
     world.people = vec![person(9, p.x, p.y, 0.0, 0.0)];
-    let out = Planner::update(&params, &mut state, world.input(Time::from_secs_f64(0.3), robot_from(&tr2, 0.1), None));
-    assert_eq!(out.status.replan_reason, Some(ReplanReason::PredictedCollision));
+    let out = Planner::update(
+        &params,
+        &mut state,
+        world.input(Time::from_secs_f64(0.3), robot_from(&tr2, 0.1), None),
+    );
+    assert_eq!(
+        out.status.replan_reason,
+        Some(ReplanReason::PredictedCollision)
+    );
     assert!(out.status.success, "{:?}", out.status);
 
     // The robot is pushed 0.5 m off the plan: tracking error.
     let mut off = robot_from(out.trajectory.as_ref().expect("plan"), 0.1);
     off.pose.y_m += 0.5;
-    let out = Planner::update(&params, &mut state, world.input(Time::from_secs_f64(0.4), off, None));
+    let out = Planner::update(
+        &params,
+        &mut state,
+        world.input(Time::from_secs_f64(0.4), off, None),
+    );
     assert_eq!(out.status.replan_reason, Some(ReplanReason::TrackingError));
     let st0 = out.trajectory.expect("plan").eval_rel(0.0);
-    assert!((st0.position_m - off.pose.position()).length() < 1e-9, "starts from the measured state");
+    assert!(
+        (st0.position_m - off.pose.position()).length() < 1e-9,
+        "starts from the measured state"
+    );
 }
 
 fn robot_from(tr: &PolyTrajectory, t: f64) -> RobotState {
     let st = tr.eval_rel(t);
     RobotState {
-        pose: Pose2::new(st.position_m.x, st.position_m.y, st.velocity_mps.y.atan2(st.velocity_mps.x)),
+        pose: Pose2::new(
+            st.position_m.x,
+            st.position_m.y,
+            st.velocity_mps.y.atan2(st.velocity_mps.x),
+        ),
         velocity_mps: st.velocity_mps,
         acceleration_mps2: st.acceleration_mps2,
     }
@@ -387,11 +495,19 @@ fn failure_keeps_previous_plan_or_brakes() {
     assert!(out.status.success);
     let tr = out.trajectory.expect("plan");
 
-    let mut input = world.input(Time::from_secs_f64(0.1), robot_from(&tr, 0.1), Some(Goal::stop_at(DVec2::new(6.0, 3.0))));
+    let mut input = world.input(
+        Time::from_secs_f64(0.1),
+        robot_from(&tr, 0.1),
+        Some(Goal::stop_at(DVec2::new(6.0, 3.0))),
+    );
     input.costmap = None;
     let out = Planner::update(&params, &mut state, input);
     assert_eq!(out.status.replan_reason, Some(ReplanReason::NewGoal));
-    assert!(matches!(out.status.failure, Some(FailureReason::InCollision { .. })), "{:?}", out.status);
+    assert!(
+        matches!(out.status.failure, Some(FailureReason::InCollision { .. })),
+        "{:?}",
+        out.status
+    );
     assert_eq!(out.status.source, PlanSource::KeptPrevious);
     assert_eq!(out.trajectory.as_ref(), Some(&tr));
 
@@ -408,5 +524,8 @@ fn failure_keeps_previous_plan_or_brakes() {
     let end = br.eval_rel(br.duration_s());
     assert!(end.velocity_mps.length() < 1e-9);
     let decel = br.eval_rel(0.0).acceleration_mps2.length();
-    assert!((decel - params.replan.brake_decel_mps2).abs() < 1e-9 || robot_now.velocity_mps.length() < 1e-3);
+    assert!(
+        (decel - params.replan.brake_decel_mps2).abs() < 1e-9
+            || robot_now.velocity_mps.length() < 1e-3
+    );
 }

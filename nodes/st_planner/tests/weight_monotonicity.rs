@@ -1,0 +1,106 @@
+//! The paper's premise as a property: raising one weight does not increase its own term.
+//!
+//! For exact minimisers this is a theorem: if `x_a` minimises `F + a J` and `x_b` minimises
+//! `F + b J` with `b > a`, adding the two optimality inequalities gives `(b - a)(J(x_b) - J(x_a))
+//! <= 0`. Our solver finds local minima, so the property is checked as the planner uses it: the
+//! raised weight is optimised warm-started from the lower weight's solution (what a replan on
+//! new weights does), with a tolerance: `J(w_k = 2) <= J(w_k = 0.5) * (1 + 10 %) + abs_tol`.
+//!
+//! Honest limit: from the same cold initial guess the property does NOT always hold: a raised
+//! `w_dynamic` can send the line search into the other homotopy class (passing a person on the
+//! other side) with a higher `J_h` at its local minimum (proptest found such scenes in about
+//! 1 of 20).
+
+use proptest::prelude::*;
+use swan_common::{DVec2, PlannerWeights, Time};
+use swan_st_planner::CostTerms;
+use swan_st_planner::StPlannerParams;
+use swan_st_planner::cost::MovingDisc;
+use swan_st_planner::fields::ShapeField;
+use swan_st_planner::front_end::initial_guess;
+use swan_st_planner::minco::BoundaryState;
+use swan_st_planner::planner::optimise;
+
+fn term(t: &CostTerms, k: usize) -> f64 {
+    [
+        t.time_s,
+        t.feasibility,
+        t.yaw_rate,
+        t.static_obstacle,
+        t.dynamic_obstacle,
+    ][k]
+}
+
+const ABS_TOL: [f64; 5] = [0.05, 0.02, 0.02, 0.01, 0.01];
+
+fn solve(
+    params: &StPlannerParams,
+    weights: PlannerWeights,
+    goal: DVec2,
+    people: &[MovingDisc],
+    field: &ShapeField,
+    from: Option<&(Vec<DVec2>, Vec<f64>)>,
+) -> (CostTerms, (Vec<DVec2>, Vec<f64>)) {
+    let head = BoundaryState {
+        position_m: DVec2::ZERO,
+        velocity_mps: DVec2::new(0.5, 0.0),
+        acceleration_mps2: DVec2::ZERO,
+    };
+    let tail = BoundaryState {
+        position_m: goal,
+        ..Default::default()
+    };
+    let (q, t) = match from {
+        Some(x) => x.clone(),
+        None => initial_guess(params, &[DVec2::ZERO, goal], 0.5, 0.0),
+    };
+    optimise(
+        params,
+        &weights,
+        head,
+        tail,
+        DVec2::X,
+        &q,
+        &t,
+        people,
+        field,
+        Time::ZERO,
+    )
+    .map(|s| (s.terms, (s.waypoints, s.durations)))
+    .unwrap_or_else(|e| panic!("optimisation failed: {e:?}"))
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(24))]
+    #[test]
+    fn raising_a_weight_does_not_raise_its_term(
+        gy in -3.0..3.0f64,
+        gx in 6.0..9.0f64,
+        ox in 2.5..5.5f64,
+        oy in -1.5..1.5f64,
+        py in -4.0..-2.0f64,
+        pv in 0.3..1.0f64,
+    ) {
+        let params = StPlannerParams::default();
+        let goal = DVec2::new(gx, gy);
+        let field = ShapeField::open().with_disc(DVec2::new(ox, oy), 0.4);
+        let people = vec![
+            MovingDisc { position_m: DVec2::new(ox + 1.5, py), velocity_mps: DVec2::new(0.0, pv), radius_m: 0.3 },
+            MovingDisc { position_m: DVec2::new(gx + 2.0, gy), velocity_mps: DVec2::new(-pv, 0.0), radius_m: 0.3 },
+        ];
+        for k in 0..5 {
+            let mut lo = [1.0; 5];
+            let mut hi = [1.0; 5];
+            lo[k] = 0.5;
+            hi[k] = 2.0;
+            let (a, xa) = solve(&params, PlannerWeights::from_array(lo), goal, &people, &field, None);
+            let (b, _) = solve(&params, PlannerWeights::from_array(hi), goal, &people, &field, Some(&xa));
+            let (ja, jb) = (term(&a, k), term(&b, k));
+            prop_assert!(
+                jb <= ja * 1.1 + ABS_TOL[k],
+                "weight {} raised 0.5 -> 2: its term went {ja} -> {jb}",
+                PlannerWeights::NAMES[k]
+            );
+        }
+    }
+}
