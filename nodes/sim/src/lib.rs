@@ -1,12 +1,17 @@
 //! Headless simulator core (see issue "Headless simulator"): no middleware, no wall clock.
 //!
 //! - [`robot`]: car-like / diff-drive base with actuator lag and odometry.
-//! - [`world`]: scene files (walls, obstacles, pedestrian routes, robot tasks) and validation.
+//! - [`world`]: scene files (walls, obstacles, pedestrian routes, robot tasks) and validation;
+//!   [`scenes`]: the paper's four scenes, built in.
 //! - [`crowd`]: social-force pedestrians with legs.
 //! - [`lidar`]: 2D lidars that see walls, obstacles and legs.
+//! - [`sim`]: everything on one fixed tick: [`sim::Sim::step`] returns the scans, odometry
+//!   and events that became due, and keeps the episode's metrics.
 
 pub mod crowd;
 pub mod geom;
 pub mod lidar;
 pub mod robot;
+pub mod scenes;
+pub mod sim;
 pub mod world;
