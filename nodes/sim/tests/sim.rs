@@ -145,8 +145,7 @@ robot:
 
 #[test]
 fn driving_to_the_goal_completes_with_time_and_distance() {
-    let mut params = SimParams::default();
-    params.crowd = CrowdParams::default();
+    let params = SimParams::default();
     let s = sim(
         &LANE
             .replace("  - route: [[8, 0], [8, 1.5]]\n", "")
