@@ -134,7 +134,8 @@ impl FootprintModel {
         let n = if params.static_circles > 0 {
             params.static_circles as usize
         } else {
-            ((len / f.width_m).ceil() as usize).clamp(1, 16)
+            // 1.5 circles per width keeps the cover within ~5 cm of the rectangle's sides.
+            ((1.5 * len / f.width_m).ceil() as usize).clamp(1, 16)
         };
         let step = len / n as f64;
         let half = DVec2::new(0.5 * len, 0.5 * f.width_m);

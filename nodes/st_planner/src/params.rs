@@ -46,7 +46,7 @@ pub struct StPlannerParams {
     /// output's heading at the start is the robot's yaw even from standstill.
     pub min_start_speed_mps: f64,
     /// Number of circles covering the footprint for the static-obstacle cost (0 = automatic:
-    /// about one per footprint width).
+    /// 1.5 per footprint width, 3 for the default robot).
     pub static_circles: i64,
     /// Penalty samples per piece (trapezoidal quadrature).
     pub samples_per_piece: i64,

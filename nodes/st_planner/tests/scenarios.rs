@@ -529,3 +529,45 @@ fn failure_keeps_previous_plan_or_brakes() {
             || robot_now.velocity_mps.length() < 1e-3
     );
 }
+
+/// Peak speed and acceleration of the first plan from rest to a goal 12 m ahead in the open.
+fn peak_speed_accel(weights: PlannerWeights) -> (f64, f64) {
+    let params = StPlannerParams::default();
+    let world = World::new(ShapeField::open(), vec![]);
+    let mut state = PlannerState::new(weights);
+    let out = Planner::update(
+        &params,
+        &mut state,
+        world.input(
+            Time::ZERO,
+            robot_at(0.0, 0.0, 0.0, 0.0),
+            Some(Goal::stop_at(DVec2::new(12.0, 0.0))),
+        ),
+    );
+    assert!(out.status.success, "{:?}", out.status);
+    let tr = out.trajectory.expect("plan");
+    (0..=400).fold((0.0f64, 0.0f64), |(v, a), k| {
+        let st = tr.eval_rel(tr.duration_s() * k as f64 / 400.0);
+        (
+            v.max(st.velocity_mps.length()),
+            a.max(st.acceleration_mps2.length()),
+        )
+    })
+}
+
+/// The base scales make all weights = 1 a balanced planner: it cruises near `v_th` and
+/// accelerates near `a_th`; a larger time weight buys speed, a larger feasibility weight holds
+/// the thresholds tighter.
+#[test]
+fn balanced_weights_cruise_near_thresholds() {
+    let (v1, a1) = peak_speed_accel(PlannerWeights::default());
+    assert!((0.95..1.3).contains(&v1), "peak speed {v1}");
+    assert!((0.8..1.2).contains(&a1), "peak acceleration {a1}");
+    let (v_fast, _) = peak_speed_accel(PlannerWeights::from_array([2.0, 1.0, 1.0, 1.0, 1.0]));
+    assert!(v_fast > v1 + 0.2, "w_time = 2: {v_fast} vs {v1}");
+    let (v_slow, a_slow) = peak_speed_accel(PlannerWeights::from_array([1.0, 2.0, 1.0, 1.0, 1.0]));
+    assert!(
+        v_slow < v1 && v_slow < 1.05 && a_slow < 1.05,
+        "w_feasibility = 2: {v_slow}, {a_slow}"
+    );
+}
