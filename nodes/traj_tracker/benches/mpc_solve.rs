@@ -85,7 +85,7 @@ fn bench(c: &mut Criterion) {
     c.bench_function("tracker update (MPC + 720 obstacle points)", |b| {
         b.iter(|| {
             let now = Time::from_secs_f64(t);
-            let send = cycle % 25 == 0;
+            let send = cycle.is_multiple_of(25);
             cycle += 1;
             let ref_now = traj.eval(now);
             let v = ref_now.velocity_mps;

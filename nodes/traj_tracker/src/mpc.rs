@@ -294,6 +294,15 @@ impl Mpc {
         self.n
     }
 
+    /// Whether this MPC was built for `params` (horizon, model and solver settings); the
+    /// tracker rebuilds it when they change.
+    pub fn built_for(&self, params: &TrajTrackerParams) -> bool {
+        self.n == params.horizon()
+            && self.model == Model::new(params)
+            && i64::from(self.settings.max_iter) == params.mpc.max_iterations
+            && self.settings.tol_gap_abs == params.mpc.tolerance
+    }
+
     pub fn model(&self) -> &Model {
         &self.model
     }

@@ -69,8 +69,9 @@ pub struct ActuatorParams {
     pub steer_from_yaw_rate_min_speed_mps: f64,
     /// Weight of the odometry-based steering estimate against the lag model's, in [0, 1].
     pub steer_estimate_gain: f64,
-    /// When |measured speed - commanded speed| exceeds this (m/s), the speed actuator state
-    /// is reset to the measurement (the robot was pushed, held, or has just started).
+    /// When the tracker takes over (first cycle with a trajectory after idling) and
+    /// |measured speed - commanded speed| exceeds this (m/s), the speed command starts from
+    /// the measurement (the base was already moving) instead of braking it first.
     pub speed_resync_mps: f64,
 }
 

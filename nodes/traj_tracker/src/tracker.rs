@@ -279,6 +279,8 @@ pub struct TrackerState {
     cmd_time: Option<Time>,
     /// Estimate of the actual turn actuator (steering angle or yaw rate).
     turn_estimate: f64,
+    /// Whether a trajectory was active last cycle (the tracker was in control).
+    had_trajectory: bool,
     mpc: Option<Mpc>,
     prev: Option<PrevSolution>,
     /// Set while an obstacle stop holds; the time the zone was last seen occupied.
@@ -356,7 +358,7 @@ fn check_odometry(
             });
         }
     }
-    let ahead_s = o.stamp - now;
+    let ahead_s = secs(o.stamp, now);
     if ahead_s > s.max_future_stamp_s {
         return Err(Rejection::FutureStamp {
             what: "odometry",
@@ -395,6 +397,12 @@ fn check_trajectory(t: &PolyTrajectory) -> Result<(), String> {
     Ok(())
 }
 
+/// Seconds from `earlier` to `later`, without overflow for stamps from anywhere (a garbage
+/// stamp near `i64::MIN` must not panic the controller; `Time`'s own subtraction would).
+fn secs(later: Time, earlier: Time) -> f64 {
+    (i128::from(later.nanos) - i128::from(earlier.nanos)) as f64 * 1e-9
+}
+
 /// Pose advanced along the arc of constant speed and yaw rate for `dt` seconds.
 fn extrapolate(pose: &Pose2, v: f64, w: f64, dt: f64) -> Pose2 {
     let th = pose.yaw_rad;
@@ -421,7 +429,7 @@ pub fn update(
     // Time since the last command: the span over which this cycle's rate limits apply.
     let period = params.period_s();
     let mut tau = match state.cmd_time {
-        Some(t) => (now - t).clamp(0.0, params.mpc.step_s),
+        Some(t) => secs(now, t).clamp(0.0, params.mpc.step_s),
         None => period,
     };
     if let Some(last) = state.last_now
@@ -443,9 +451,14 @@ pub fn update(
 
     // --- Inputs.
     let mut odom_invalid = false;
+    let mut odom_new = false;
+    let took_over = !state.had_trajectory;
     if let Some(o) = input.odom {
         match check_odometry(params, now, &o, state.odom.as_ref()) {
-            Ok(()) => state.odom = Some(o),
+            Ok(()) => {
+                state.odom = Some(o);
+                odom_new = true;
+            }
             Err(r) => {
                 state.counters.rejected_odometry += 1;
                 // Out-of-order samples are late, not wrong: drop them without braking.
@@ -455,7 +468,7 @@ pub fn update(
         }
     }
     if let Some(t) = input.trajectory {
-        let future = t.start_time - now;
+        let future = secs(t.start_time, now);
         let verdict = check_trajectory(&t).and_then(|_| {
             if future > params.safety.trajectory_timeout_s {
                 Err(format!(
@@ -484,7 +497,7 @@ pub fn update(
         }
     }
     if let Some(obs) = input.obstacles {
-        let ahead_s = obs.stamp - now;
+        let ahead_s = secs(obs.stamp, now);
         if let Some(index) = obs.points_m.iter().position(|p| !p.is_finite()) {
             state.counters.rejected_obstacles += 1;
             rejections.push(Rejection::ObstaclesNonFinite { index });
@@ -513,7 +526,7 @@ pub fn update(
 
     // --- Watchdogs.
     let s = &params.safety;
-    let odom_age = state.odom.map(|o| now - o.stamp);
+    let odom_age = state.odom.map(|o| secs(now, o.stamp));
     let tracking_wanted = state.active.is_some();
     if tracking_wanted {
         if odom_invalid {
@@ -530,7 +543,7 @@ pub fn update(
             _ => {}
         }
         if let Some(a) = &state.active {
-            let age = now - a.received;
+            let age = secs(now, a.received);
             if age > s.trajectory_timeout_s {
                 interventions.push(Intervention::TrajectoryStale {
                     age_s: age,
@@ -538,7 +551,7 @@ pub fn update(
                 });
             }
         }
-        let obstacle_age = state.obstacles.as_ref().map(|o| now - o.stamp);
+        let obstacle_age = state.obstacles.as_ref().map(|o| secs(now, o.stamp));
         if obstacle_age.is_none_or(|a| a > s.scan_timeout_s) {
             interventions.push(Intervention::ObstaclesStale {
                 age_s: obstacle_age,
@@ -551,8 +564,14 @@ pub fn update(
     // --- Actuator state from odometry.
     let (turn_max, _) = turn_limits(params);
     let (v_min, v_max) = (params.limits.min_speed_mps, params.limits.max_speed_mps);
-    if let (Some(o), false) = (state.odom, odom_invalid) {
-        if (o.speed_mps - state.cmd_speed_mps).abs() > params.actuator.speed_resync_mps {
+    if let (Some(o), true) = (state.odom, odom_new) {
+        // Taking over a base that already moves (tracker restart, manual drive): start the
+        // speed command from the measurement instead of braking it first. Never while in
+        // control: a single outlier would then jump the command.
+        if took_over
+            && state.active.is_some()
+            && (o.speed_mps - state.cmd_speed_mps).abs() > params.actuator.speed_resync_mps
+        {
             state.cmd_speed_mps = o.speed_mps.clamp(v_min, v_max);
         }
         let measured = match params.drive {
@@ -579,6 +598,8 @@ pub fn update(
         Mode::Idle
     };
     let mut solved: Option<crate::mpc::MpcSolution> = None;
+    // Fastest reference speed over the horizon, m/s.
+    let mut plan_speed = 0.0f64;
     if let (true, Some(o)) = (watchdog_ok, state.odom)
         && let Some(active) = state.active.as_mut()
     {
@@ -586,10 +607,10 @@ pub fn update(
             &o.pose,
             o.speed_mps,
             o.yaw_rate_radps,
-            (now - o.stamp).max(0.0),
+            secs(now, o.stamp).max(0.0),
         );
         let p = pose.position();
-        let nominal = (now - active.traj.start_time) - active.delay_s;
+        let nominal = secs(now, active.traj.start_time) - active.delay_s;
         let floor = active.ref_time_s.unwrap_or(0.0);
         let mut t_ref = nominal.max(floor);
         let mut here = Vec::with_capacity(1);
@@ -600,7 +621,7 @@ pub fn update(
                 let t_c = reference::closest_time(&active.traj, floor, t_ref, p);
                 if t_c < t_ref {
                     t_ref = t_c;
-                    active.delay_s = (now - active.traj.start_time) - t_c;
+                    active.delay_s = secs(now, active.traj.start_time) - t_c;
                     debug.reanchored = true;
                     state.counters.reanchors += 1;
                 }
@@ -625,6 +646,10 @@ pub fn update(
         let d = p - r0.position_m;
         let tng = r0.tangent();
         debug.reference = Some(r0);
+        plan_speed = state
+            .reference
+            .iter()
+            .fold(0.0, |m, r| m.max(r.speed_mps.abs()));
         debug.errors = Some(TrackingErrors {
             lateral_m: tng.perp_dot(d),
             longitudinal_m: tng.dot(d),
@@ -656,7 +681,7 @@ pub fn update(
             ];
             linearisation_point(params, state, now, &x0, n);
             let mpc = match state.mpc.take() {
-                Some(m) if m.horizon() == n && m.model() == &crate::model::Model::new(params) => m,
+                Some(m) if m.built_for(params) => m,
                 _ => Mpc::new(params),
             };
             let mut mpc = mpc;
@@ -695,8 +720,19 @@ pub fn update(
 
     // --- Obstacle zone, checked with the motion about to be commanded.
     if let (Some((v, turn)), Some(obs)) = (desired, state.obstacles.as_ref()) {
-        let age = now - obs.stamp;
-        let speed = v.abs().max(state.odom.map_or(0.0, |o| o.speed_mps.abs())) * v.signum();
+        let age = secs(now, obs.stamp);
+        // While an obstacle stop holds, the zone must be clear for the speed the plan wants,
+        // not just for the crawl the MPC asks for after standing: no stop-go creeping.
+        let held = if state.obstacle_seen.is_some() && v.abs() > 1e-3 {
+            plan_speed
+        } else {
+            0.0
+        };
+        let speed = v
+            .abs()
+            .max(state.odom.map_or(0.0, |o| o.speed_mps.abs()))
+            .max(held)
+            * v.signum();
         let yaw_rate = yaw_rate_of(params, v, turn);
         let curvature = match params.drive {
             DriveModel::CarLike => turn.tan() / params.wheelbase_m,
@@ -721,7 +757,7 @@ pub fn update(
             }
             None => {
                 if let Some(seen) = state.obstacle_seen {
-                    let clear_for = now - seen;
+                    let clear_for = secs(now, seen);
                     if clear_for < s.resume_delay_s {
                         interventions.push(Intervention::ObstacleHold {
                             clear_for_s: clear_for,
@@ -750,9 +786,10 @@ pub fn update(
             let v = state.cmd_speed_mps;
             let v = v.signum() * (v.abs() - decel * tau).max(0.0);
             let t = match params.drive {
-                // A braking car keeps its wheels where they are: it stays on the arc the
-                // obstacle zone was checked along.
-                DriveModel::CarLike => state.cmd_turn,
+                // A braking car steers as the MPC asks when it has solved (rate-limited, and
+                // the arc the obstacle zone was checked along), so it stays on the path while
+                // it stops; without a solution it keeps its wheels where they are.
+                DriveModel::CarLike => desired.map_or(state.cmd_turn, |d| d.1),
                 DriveModel::DiffDrive => {
                     let w = state.cmd_turn;
                     w.signum() * (w.abs() - turn_rate_max * tau).max(0.0)
@@ -796,6 +833,7 @@ pub fn update(
     state.cmd_speed_mps = speed;
     state.cmd_turn = turn;
     state.cmd_time = Some(now);
+    state.had_trajectory = state.active.is_some();
 
     let yaw_rate = yaw_rate_of(params, speed, turn);
     let raw = match params.drive {
@@ -840,7 +878,7 @@ fn linearisation_point(
         .filter(|p| p.inputs.len() == n && p.states.len() == n + 1 && now >= p.t0);
     match usable {
         Some(prev) => {
-            let shift = (now - prev.t0) / dt;
+            let shift = secs(now, prev.t0) / dt;
             for k in 0..n {
                 let f = k as f64 + shift;
                 let i = (f.floor() as usize).min(n);

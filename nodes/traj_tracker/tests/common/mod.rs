@@ -63,6 +63,7 @@ pub fn run(
     let mut robot = start;
     let mut out = Run::default();
     let mut next_send = 0.0;
+    let mut tc_prev: f64 = 0.0;
     for i in 0..steps {
         let t = i as f64 * dt;
         let now = Time::from_secs_f64(t);
@@ -89,12 +90,15 @@ pub fn run(
         let p = robot.pose.position();
         out.time_error_m
             .push((traj.eval(now).position_m - p).length());
+        // Follow the foot point along the path from where it was last cycle (the robot may
+        // lag the clock by seconds after a stop).
         let tc = reference::closest_time(
             traj,
-            (t - 3.0).max(0.0),
-            (t + 3.0).min(traj.duration_s()),
+            (tc_prev - 0.5).max(0.0),
+            (tc_prev + 1.0).min(traj.duration_s()),
             p,
         );
+        tc_prev = tc;
         out.path_error_m
             .push((traj.eval_rel(tc).position_m - p).length());
         match o.raw {

@@ -1,0 +1,477 @@
+//! The safety layer in closed loop: watchdogs, solver failure and invalid inputs brake the
+//! robot within the deceleration limits, and are reported and counted.
+
+mod common;
+
+use common::plant_for;
+use proptest::prelude::*;
+use swan_common::{DVec2, PolyTrajectory, Pose2, Time};
+use swan_sim::robot::{self, Command, RobotState};
+use swan_traj_tracker::{
+    Intervention, Mode, ObstaclePoints, Odometry, RawCommand, Rejection, TrackerInput,
+    TrackerOutput, TrackerState, TrajTrackerParams, scenarios, update,
+};
+
+/// What the loop feeds the tracker in one cycle; `None` leaves that input out.
+struct Feed {
+    odom: Option<Odometry>,
+    trajectory: Option<PolyTrajectory>,
+    obstacles: Option<ObstaclePoints>,
+}
+
+struct Trace {
+    outputs: Vec<TrackerOutput>,
+    robots: Vec<RobotState>,
+    state: TrackerState,
+}
+
+/// Straight 1 m/s cruise from a moving start, trajectory resent every 0.5 s, fresh odometry
+/// and empty obstacle sets, unless `tweak` changes the cycle's feed.
+fn drive(
+    params: &TrajTrackerParams,
+    cycles: usize,
+    mut tweak: impl FnMut(usize, f64, &mut Feed),
+) -> Trace {
+    let traj = scenarios::straight(Pose2::IDENTITY, 1.0, 0.5, 60.0).expect("trajectory");
+    let plant = plant_for(params);
+    let dt = params.period_s();
+    // Start on the trajectory at cruise, 2 s in.
+    let t0 = 2.0;
+    let mut robot = RobotState {
+        speed_mps: 1.0,
+        ..RobotState::at(Pose2::new(traj.eval_rel(t0).position_m.x, 0.0, 0.0))
+    };
+    let mut state = TrackerState::new();
+    let mut trace = Trace {
+        outputs: Vec::new(),
+        robots: Vec::new(),
+        state: TrackerState::new(),
+    };
+    for i in 0..cycles {
+        let t = t0 + i as f64 * dt;
+        let now = Time::from_secs_f64(t);
+        let mut feed = Feed {
+            odom: Some(Odometry {
+                stamp: now,
+                pose: robot.pose,
+                speed_mps: robot.speed_mps,
+                yaw_rate_radps: robot.yaw_rate_radps,
+            }),
+            trajectory: (i % 25 == 0).then(|| traj.clone()),
+            obstacles: Some(ObstaclePoints {
+                stamp: now,
+                points_m: Vec::new(),
+            }),
+        };
+        tweak(i, t, &mut feed);
+        let out = update(
+            params,
+            &mut state,
+            TrackerInput {
+                now,
+                odom: feed.odom,
+                trajectory: feed.trajectory,
+                obstacles: feed.obstacles.as_ref(),
+            },
+        );
+        let cmd = match out.raw {
+            RawCommand::CarLike {
+                speed_mps,
+                steer_rad,
+            } => Command {
+                speed_mps,
+                steer_rad,
+            },
+            RawCommand::DiffDrive { .. } => unreachable!("car-like params"),
+        };
+        robot::step(&plant, &mut robot, &cmd, dt).expect("step");
+        trace.outputs.push(out);
+        trace.robots.push(robot);
+    }
+    trace.state = state;
+    trace
+}
+
+fn speed_of(o: &TrackerOutput) -> f64 {
+    match o.raw {
+        RawCommand::CarLike { speed_mps, .. } | RawCommand::DiffDrive { speed_mps, .. } => {
+            speed_mps
+        }
+    }
+}
+
+/// From cycle `from` on, the commanded speed falls to zero no faster than the brake limit
+/// allows and never rises again; the plant ends at rest.
+fn assert_brakes_from(params: &TrajTrackerParams, tr: &Trace, from: usize) {
+    let dt = params.period_s();
+    let decel = params
+        .safety
+        .brake_decel_mps2
+        .max(params.limits.max_decel_mps2);
+    let mut prev = speed_of(&tr.outputs[from - 1]);
+    assert!(prev > 0.5, "was not moving before the fault: {prev}");
+    for (i, o) in tr.outputs.iter().enumerate().skip(from) {
+        let v = speed_of(o);
+        assert!(v <= prev + 1e-12, "speed rose at cycle {i}: {prev} -> {v}");
+        assert!(
+            prev - v <= decel * dt + 1e-7,
+            "braked harder than allowed at cycle {i}"
+        );
+        assert_eq!(o.mode, Mode::Braking, "cycle {i}");
+        prev = v;
+    }
+    assert_eq!(prev, 0.0);
+    let last = tr.robots.last().expect("ran");
+    assert!(
+        last.speed_mps.abs() < 1e-3,
+        "plant still moving at {}",
+        last.speed_mps
+    );
+}
+
+#[test]
+fn stale_odometry_brakes_within_the_timeout() {
+    let params = TrajTrackerParams::default();
+    let stop_at = 50;
+    let tr = drive(&params, 150, |i, _, f| {
+        if i >= stop_at {
+            f.odom = None;
+        }
+    });
+    // Braking starts on the first cycle past the timeout, and not before.
+    let first = tr
+        .outputs
+        .iter()
+        .position(|o| o.mode == Mode::Braking)
+        .expect("braked");
+    let timeout_cycles = (params.safety.odom_timeout_s / params.period_s()).floor() as usize;
+    assert!(
+        first > stop_at && first <= stop_at + timeout_cycles + 1,
+        "first braking cycle {first}"
+    );
+    assert!(matches!(
+        tr.outputs[first].interventions[0],
+        Intervention::OdometryStale { age_s, timeout_s } if age_s > timeout_s
+    ));
+    assert_brakes_from(&params, &tr, first);
+    assert_eq!(
+        tr.state.counters.odometry_stale, 1,
+        "one episode, counted once"
+    );
+}
+
+#[test]
+fn stale_trajectory_brakes() {
+    let params = TrajTrackerParams::default();
+    let tr = drive(&params, 200, |i, _, f| {
+        if i > 0 {
+            f.trajectory = None;
+        }
+    });
+    let first = tr
+        .outputs
+        .iter()
+        .position(|o| o.mode == Mode::Braking)
+        .expect("braked");
+    let expect = (params.safety.trajectory_timeout_s / params.period_s()).round() as usize;
+    assert!(
+        (first as i64 - expect as i64).abs() <= 1,
+        "braked at cycle {first}, expected {expect}"
+    );
+    assert!(
+        tr.outputs[first]
+            .interventions
+            .iter()
+            .any(|i| matches!(i, Intervention::TrajectoryStale { .. }))
+    );
+    assert_brakes_from(&params, &tr, first);
+    assert_eq!(tr.state.counters.trajectory_stale, 1);
+}
+
+#[test]
+fn missing_obstacle_points_brake() {
+    let params = TrajTrackerParams::default();
+    let tr = drive(&params, 150, |i, _, f| {
+        if i >= 40 {
+            f.obstacles = None;
+        }
+    });
+    let first = tr
+        .outputs
+        .iter()
+        .position(|o| o.mode == Mode::Braking)
+        .expect("braked");
+    assert!(tr.outputs[first]
+        .interventions
+        .iter()
+        .any(|i| matches!(i, Intervention::ObstaclesStale { age_s: Some(a), .. } if *a > params.safety.scan_timeout_s)));
+    assert_brakes_from(&params, &tr, first);
+    assert_eq!(tr.state.counters.obstacles_stale, 1);
+}
+
+#[test]
+fn qp_failure_brakes_the_robot() {
+    // Good solves for a second, then an iteration budget the solver cannot meet.
+    let good = TrajTrackerParams::default();
+    let mut failing = TrajTrackerParams::default();
+    failing.mpc.max_iterations = 1;
+    let plant = plant_for(&good);
+    let traj = scenarios::s_curve(Pose2::IDENTITY, 1.0, 0.4, 8.0, 1.0, 1.0).expect("trajectory");
+    let mut robot = RobotState {
+        speed_mps: 1.0,
+        ..RobotState::at(Pose2::IDENTITY)
+    };
+    let mut st = TrackerState::new();
+    let dt = good.period_s();
+    let mut speeds = Vec::new();
+    let mut failures = 0;
+    for i in 0..150 {
+        let now = Time::from_secs_f64(i as f64 * dt);
+        let params = if i < 50 { &good } else { &failing };
+        let obs = ObstaclePoints {
+            stamp: now,
+            points_m: Vec::new(),
+        };
+        let o = update(
+            params,
+            &mut st,
+            TrackerInput {
+                now,
+                odom: Some(Odometry {
+                    stamp: now,
+                    pose: robot.pose,
+                    speed_mps: robot.speed_mps,
+                    yaw_rate_radps: robot.yaw_rate_radps,
+                }),
+                trajectory: (i % 25 == 0).then(|| traj.clone()),
+                obstacles: Some(&obs),
+            },
+        );
+        if i >= 50 {
+            assert_eq!(o.mode, Mode::Braking, "cycle {i}");
+            assert!(o.debug.solve.is_none());
+            if o.interventions.iter().any(|x| {
+                matches!(
+                    x,
+                    Intervention::SolverFailed {
+                        status: Some(swan_traj_tracker::SolveStatus::MaxIterations),
+                        ..
+                    }
+                )
+            }) {
+                failures += 1;
+            }
+        } else {
+            assert_eq!(o.mode, Mode::Tracking, "cycle {i}");
+        }
+        let RawCommand::CarLike {
+            speed_mps,
+            steer_rad,
+        } = o.raw
+        else {
+            unreachable!("car-like")
+        };
+        speeds.push(speed_mps);
+        robot::step(
+            &plant,
+            &mut robot,
+            &Command {
+                speed_mps,
+                steer_rad,
+            },
+            dt,
+        )
+        .expect("step");
+    }
+    assert_eq!(failures, 100, "every failing cycle is reported");
+    assert_eq!(st.counters.solver_failed, 1);
+    assert!(
+        speeds[50] < speeds[49]
+            && speeds[49] - speeds[50] <= failing.safety.brake_decel_mps2.max(2.5) * dt + 1e-9
+    );
+    assert_eq!(*speeds.last().expect("speeds"), 0.0);
+    assert!(robot.speed_mps.abs() < 1e-3);
+}
+
+#[test]
+fn nan_odometry_brakes_at_once_and_is_counted() {
+    let params = TrajTrackerParams::default();
+    let tr = drive(&params, 120, |i, _, f| {
+        if i >= 30
+            && let Some(o) = f.odom.as_mut()
+        {
+            o.pose.yaw_rad = f64::NAN;
+        }
+    });
+    let o = &tr.outputs[30];
+    assert_eq!(o.mode, Mode::Braking);
+    assert!(o.rejections.contains(&Rejection::OdometryNonFinite));
+    assert!(o.interventions.contains(&Intervention::OdometryInvalid));
+    assert_brakes_from(&params, &tr, 30);
+    assert_eq!(tr.state.counters.rejected_odometry, 90);
+    assert_eq!(tr.state.counters.odometry_invalid, 1);
+}
+
+#[test]
+fn out_of_range_and_future_odometry_are_rejected() {
+    let params = TrajTrackerParams::default();
+    let tr = drive(&params, 60, |i, t, f| {
+        if let Some(o) = f.odom.as_mut() {
+            match i {
+                20 => o.speed_mps = 50.0,
+                21 => o.stamp = Time::from_secs_f64(t + 1.0),
+                _ => {}
+            }
+        }
+    });
+    assert!(matches!(
+        tr.outputs[20].rejections[0],
+        Rejection::OdometryOutOfRange { field: "speed_mps", value, .. } if value == 50.0
+    ));
+    assert!(matches!(
+        tr.outputs[21].rejections[0],
+        Rejection::FutureStamp {
+            what: "odometry",
+            ..
+        }
+    ));
+    // Two single bad samples: braked in those cycles, tracking again right after.
+    assert_eq!(tr.outputs[20].mode, Mode::Braking);
+    assert_eq!(tr.outputs[23].mode, Mode::Tracking);
+    assert_eq!(
+        tr.state.counters.odometry_invalid, 1,
+        "consecutive cycles are one episode"
+    );
+}
+
+#[test]
+fn invalid_trajectories_are_rejected_and_the_old_one_kept() {
+    let params = TrajTrackerParams::default();
+    let tr = drive(&params, 60, |i, _, f| {
+        if i == 25
+            && let Some(t) = f.trajectory.as_mut()
+        {
+            t.pieces[0].coeffs[1][2] = f64::NAN;
+        }
+        if i == 26 {
+            f.trajectory = Some(PolyTrajectory {
+                start_time: Time::ZERO,
+                pieces: Vec::new(),
+            });
+        }
+    });
+    assert!(matches!(
+        tr.outputs[25].rejections[0],
+        Rejection::Trajectory { .. }
+    ));
+    assert!(matches!(
+        tr.outputs[26].rejections[0],
+        Rejection::Trajectory { .. }
+    ));
+    assert!(tr.outputs.iter().all(|o| o.mode == Mode::Tracking));
+    assert_eq!(tr.state.counters.rejected_trajectories, 2);
+}
+
+#[test]
+fn non_finite_obstacle_points_are_rejected_and_go_stale() {
+    let params = TrajTrackerParams::default();
+    let tr = drive(&params, 150, |i, _, f| {
+        if i >= 20
+            && let Some(o) = f.obstacles.as_mut()
+        {
+            o.points_m.push(DVec2::new(f64::NAN, 1.0));
+        }
+    });
+    assert!(matches!(
+        tr.outputs[20].rejections[0],
+        Rejection::ObstaclesNonFinite { index: 0 }
+    ));
+    // Nothing can vouch for the zone once the last good points are too old.
+    let first = tr
+        .outputs
+        .iter()
+        .position(|o| o.mode == Mode::Braking)
+        .expect("braked");
+    let timeout_cycles = (params.safety.scan_timeout_s / params.period_s()).round() as usize;
+    assert!(
+        (first as i64 - (19 + timeout_cycles) as i64).abs() <= 1,
+        "braked at {first}"
+    );
+    assert_brakes_from(&params, &tr, first);
+}
+
+#[test]
+fn clock_jump_drops_state_and_brakes() {
+    let params = TrajTrackerParams::default();
+    let tr = drive(&params, 60, |i, _, f| {
+        if i == 30 {
+            // Time goes back 10 s: the stamps of this cycle's inputs too.
+            let back = Time::from_secs_f64(2.0 + 30.0 * 0.02 - 10.0);
+            f.odom = None;
+            f.obstacles = Some(ObstaclePoints {
+                stamp: back,
+                points_m: Vec::new(),
+            });
+        }
+    });
+    // The loop's own clock does not jump, so emulate it with a direct call.
+    let mut st = tr.state;
+    let o = update(
+        &params,
+        &mut st,
+        TrackerInput {
+            now: Time::from_secs_f64(0.5),
+            ..TrackerInput::default()
+        },
+    );
+    assert!(matches!(o.interventions[0], Intervention::ClockJump { .. }));
+    assert!(!st.has_trajectory());
+    assert_eq!(st.counters.clock_jump, 1);
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 24, ..ProptestConfig::default() })]
+
+    /// Whatever odometry arrives (NaN, infinities, absurd values, stamps from anywhere), the
+    /// command is finite, within the limits, and changes no faster than the rate limits.
+    #[test]
+    fn garbage_odometry_never_gives_an_unsafe_command(
+        faults in proptest::collection::vec(
+            (0usize..5, prop_oneof![Just(f64::NAN), Just(f64::INFINITY), Just(-1e300), -100.0..100.0f64]),
+            60,
+        ),
+    ) {
+        let params = TrajTrackerParams::default();
+        let tr = drive(&params, 60, |i, t, f| {
+            let (field, value) = faults[i];
+            if let Some(o) = f.odom.as_mut() {
+                match field {
+                    0 => o.pose.x_m = value,
+                    1 => o.speed_mps = value,
+                    2 => o.yaw_rate_radps = value,
+                    3 => o.stamp = Time::from_secs_f64(t + value),
+                    _ => {}
+                }
+            }
+        });
+        let l = &params.limits;
+        let dt = params.period_s();
+        let dv = l.max_accel_mps2.max(l.max_decel_mps2).max(params.safety.brake_decel_mps2) * dt;
+        let mut prev: Option<(f64, f64)> = None;
+        for o in &tr.outputs {
+            let RawCommand::CarLike { speed_mps, steer_rad } = o.raw else { unreachable!() };
+            prop_assert!(speed_mps.is_finite() && steer_rad.is_finite());
+            prop_assert!(speed_mps >= l.min_speed_mps && speed_mps <= l.max_speed_mps);
+            prop_assert!(steer_rad.abs() <= l.max_steer_rad);
+            prop_assert!(o.cmd_vel.linear_x_mps.is_finite() && o.cmd_vel.angular_z_radps.is_finite());
+            if let Some((pv, ps)) = prev {
+                prop_assert!(
+                    (speed_mps - pv).abs() <= dv + 1e-7,
+                    "speed {} -> {} in {:?} {:?} {:?}", pv, speed_mps, o.mode, o.interventions, o.rejections
+                );
+                prop_assert!((steer_rad - ps).abs() <= l.max_steer_rate_radps * dt + 1e-7);
+            }
+            prev = Some((speed_mps, steer_rad));
+        }
+    }
+}
