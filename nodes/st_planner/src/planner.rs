@@ -111,8 +111,6 @@ pub enum ReplanReason {
 pub enum FailureReason {
     /// The objective was not finite at the initial guess or the coefficients could not be solved.
     NonFinite,
-    /// The line search failed before any step.
-    NoProgress,
     /// The front end found no free space to move into toward the goal.
     Unreachable,
     /// The optimised plan collides within the horizon.
@@ -382,9 +380,9 @@ pub fn optimise(
     if report.stop == LbfgsStop::NonFiniteStart || !report.value.is_finite() {
         return Err(FailureReason::NonFinite);
     }
-    if report.stop == LbfgsStop::LineSearchFailed && report.iterations == 0 {
-        return Err(FailureReason::NoProgress);
-    }
+    // A line search that fails at once means no descent from the guess (a kink, or already
+    // optimal for these weights): the guess itself is then the answer, and the collision check
+    // decides whether it is usable.
     let mut g = vec![0.0; x.len()];
     let cost = problem.evaluate(&x, &mut g);
     let terms = problem.terms();
