@@ -1,6 +1,6 @@
-//! Read-and-decode throughput of LaserScan-sized messages (1080 beams, ~8.7 kB with
-//! intensities) from a zstd-compressed bag built inside the benchmark. Target: >= 200 MB/s of
-//! serialized message bytes.
+//! Read-and-decode throughput of LaserScan-sized messages (1080 beams, 4.4 kB each) from a
+//! zstd-compressed bag built inside the benchmark: open the bag, read every message in
+//! log-time order and decode it with swan_msgs. Target: >= 200 MB/s of serialized messages.
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use swan_bag::{BagReader, BagWriter, Filter, QosProfile, WriterOptions};
@@ -12,8 +12,16 @@ const SCANS: usize = 6000;
 const BEAMS: usize = 1080;
 
 fn scan(i: usize) -> LaserScan {
+    // Millimetre-quantised pseudo-random ranges: about as compressible as real lidar returns
+    // (a smooth pattern would flatter the decompressor).
     let ranges = (0..BEAMS)
-        .map(|b| 2.0 + ((b * 7 + i * 13) % 1000) as f32 * 0.01)
+        .map(|b| {
+            let mut x = (i * BEAMS + b) as u64 ^ 0x9E37_79B9_7F4A_7C15;
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            0.05 + (x % 30_000) as f32 * 0.001
+        })
         .collect();
     LaserScan {
         header: Header {
@@ -50,11 +58,18 @@ fn bench(c: &mut Criterion) {
     }
     w.close().expect("close");
 
+    let size: u64 = std::fs::read_dir(&bag)
+        .expect("ls")
+        .flatten()
+        .filter_map(|e| e.metadata().ok())
+        .map(|m| m.len())
+        .sum();
     let mut reader = BagReader::open(&bag).expect("open");
     let bytes: usize = reader
         .messages(&Filter::all())
         .map(|m| m.data().len())
         .sum();
+    eprintln!("{SCANS} scans, {bytes} message bytes, bag {size} bytes on disk");
     let mut group = c.benchmark_group("read_decode");
     group.throughput(Throughput::Bytes(bytes as u64));
     group.sample_size(10);
@@ -67,6 +82,17 @@ fn bench(c: &mut Criterion) {
                 beams += s.ranges.len();
             }
             assert_eq!(beams, SCANS * BEAMS);
+        })
+    });
+    // The same without decoding: what a player forwarding raw CDR pays.
+    group.bench_function("laserscan_1080_zstd_raw", |b| {
+        b.iter(|| {
+            let mut reader = BagReader::open(&bag).expect("open");
+            let n: usize = reader
+                .messages(&Filter::all())
+                .map(|m| m.data().len())
+                .sum();
+            assert_eq!(n, bytes);
         })
     });
     group.finish();
