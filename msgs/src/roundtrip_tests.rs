@@ -56,3 +56,14 @@ fn fixed_arrays_have_no_length_prefix() {
     let piece = crate::swan_msgs::PolyPiece::default();
     assert_eq!(encode(&piece).len(), 4 + 8 * 13);
 }
+
+#[test]
+fn type_names_follow_ros_2_conventions() {
+    use crate::sensor_msgs::LaserScan;
+    assert_eq!(LaserScan::type_name(), "sensor_msgs/msg/LaserScan");
+    assert_eq!(
+        LaserScan::dds_type_name(),
+        "sensor_msgs::msg::dds_::LaserScan_"
+    );
+    assert!(LaserScan::definition().starts_with("std_msgs/Header header\nfloat32 angle_min\n"));
+}
