@@ -1,12 +1,13 @@
 //! A full local-maps update as the node runs it at the scan rate: two 540-beam scans into a
 //! 12 m window, the distance transform, and both observation maps. Goal: under 1 ms.
 
+use cpu_time::ThreadTime;
 use criterion::{Criterion, criterion_group, criterion_main};
 use std::hint::black_box;
 use swan_common::{DVec2, PolyPiece, PolyTrajectory, Pose2, Time};
 use swan_local_maps::{
-    LocalMapsInput, LocalMapsParams, LocalMapsState, ObsParams, ScanInput, SignedDistanceField,
-    encode_observation_into, update,
+    LocalMapsInput, LocalMapsParams, LocalMapsState, ObsParams, RollingCostmap, ScanInput,
+    SignedDistanceField, encode_observation_into, update,
 };
 
 #[path = "../tests/support/mod.rs"]
@@ -69,27 +70,48 @@ fn bench(c: &mut Criterion) {
             black_box(out.report.scans.beams_marked);
         })
     });
+    // The same, timed in this thread's on-CPU time: on a machine shared with other jobs the
+    // wall-clock figure above includes time spent descheduled.
+    cpu_bench(c, "full_update_2x540_beams_12m_cpu_time", || {
+        let out = update(&params, &mut state, black_box(&input)).expect("finite pose");
+        black_box(out.report.scans.beams_marked);
+    });
 
-    // The parts, to see where the time goes.
+    // The parts, to see where the time goes (on-CPU time).
+    let mut rolling = RollingCostmap::new(&params.costmap, "odom");
+    rolling.recentre(robot.position());
+    cpu_bench(c, "ray_trace_and_mark_2x540_cpu_time", || {
+        black_box(rolling.integrate(&params.costmap, black_box(&scans), &people));
+    });
     let costmap = state.costmap().clone();
     let mut field = SignedDistanceField::compute(&costmap, 65, 10.0);
-    c.bench_function("signed_distance_field_120x120", |b| {
-        b.iter(|| field.recompute(black_box(&costmap), 65, 10.0))
+    cpu_bench(c, "signed_distance_field_120x120_cpu_time", || {
+        field.recompute(black_box(&costmap), 65, 10.0)
     });
     let mut maps = state.observation().clone();
     let obs = ObsParams::default();
-    c.bench_function("encode_observation", |b| {
-        b.iter(|| {
-            encode_observation_into(
-                &obs,
-                stamp,
-                robot,
-                black_box(&costmap),
-                &people,
-                Some(&trajectory),
-                &mut maps,
-            )
-            .expect("finite pose")
+    cpu_bench(c, "encode_observation_cpu_time", || {
+        encode_observation_into(
+            &obs,
+            stamp,
+            robot,
+            black_box(&costmap),
+            &people,
+            Some(&trajectory),
+            &mut maps,
+        )
+        .expect("finite pose");
+    });
+}
+
+fn cpu_bench(c: &mut Criterion, name: &str, mut f: impl FnMut()) {
+    c.bench_function(name, |b| {
+        b.iter_custom(|iters| {
+            let t0 = ThreadTime::now();
+            for _ in 0..iters {
+                f();
+            }
+            t0.elapsed()
         })
     });
 }

@@ -291,16 +291,20 @@ impl RollingCostmap {
         };
         let data = &mut self.grid.data;
         let seen = &mut self.last_seen_ns;
-        raster::traverse(s, e, w + h + 4, |ix, iy| {
-            if keep_end && (ix, iy) == end_cell {
-                return false;
+        let end = (keep_end
+            && (0..w as i64).contains(&end_cell.0)
+            && (0..h as i64).contains(&end_cell.1))
+        .then(|| end_cell.1 as usize * w + end_cell.0 as usize);
+        raster::traverse_fast(s, e, w + h + 4, |ix, iy| {
+            // Negative indices wrap to huge values and fail the bounds test.
+            let (x, y) = (ix as usize, iy as usize);
+            if x < w && y < h {
+                let i = y * w + x;
+                if Some(i) != end {
+                    data[i] = FREE;
+                    seen[i] = stamp;
+                }
             }
-            if (0..w as i64).contains(&ix) && (0..h as i64).contains(&iy) {
-                let i = iy as usize * w + ix as usize;
-                data[i] = FREE;
-                seen[i] = stamp;
-            }
-            true
         });
     }
 }

@@ -37,6 +37,8 @@ struct Scratch {
     sq_out: Vec<f64>,
     sq_in: Vec<f64>,
     feature: Vec<bool>,
+    /// Per column, the row of the last target cell seen by the column sweep.
+    run: Vec<i64>,
     env_v: Vec<usize>,
     env_z: Vec<f64>,
     line: Vec<f64>,
@@ -100,7 +102,14 @@ impl SignedDistanceField {
             s.sq_out.fill(f64::INFINITY);
         }
         if any_obstacle && any_free {
-            squared_edt(w, h, &feature, false, s, Which::In);
+            if has_interior(w, h, &feature) {
+                squared_edt(w, h, &feature, false, s, Which::In);
+            } else {
+                // Every obstacle cell touches free space (lidar-marked obstacles are one cell
+                // thick), so its nearest free centre is one cell away: the inside transform
+                // would give exactly 1 everywhere it is read.
+                s.sq_in.fill(1.0);
+            }
         } else {
             s.sq_in.fill(f64::INFINITY);
         }
@@ -156,6 +165,26 @@ impl SignedDistanceField {
     }
 }
 
+/// Whether some obstacle cell has no free 4-neighbour inside the grid.
+fn has_interior(w: usize, h: usize, feature: &[bool]) -> bool {
+    for y in 0..h {
+        for x in 0..w {
+            if !feature[y * w + x] {
+                continue;
+            }
+            let free = |xx: usize, yy: usize| !feature[yy * w + xx];
+            let touches = (x > 0 && free(x - 1, y))
+                || (x + 1 < w && free(x + 1, y))
+                || (y > 0 && free(x, y - 1))
+                || (y + 1 < h && free(x, y + 1));
+            if !touches {
+                return true;
+            }
+        }
+    }
+    false
+}
+
 #[derive(Clone, Copy)]
 enum Which {
     Out,
@@ -165,30 +194,48 @@ enum Which {
 /// Squared distance, in cells, from every cell centre to the nearest cell whose `feature`
 /// equals `target`. Written to `s.sq_out` or `s.sq_in`.
 fn squared_edt(w: usize, h: usize, feature: &[bool], target: bool, s: &mut Scratch, which: Which) {
-    // Column pass: distance along y to the nearest target cell in the same column.
+    // Column pass: distance along y to the nearest target cell in the same column, swept a
+    // row at a time (sequential memory) with one running index per column.
+    const NONE: i64 = i64::MIN / 4;
     s.col.resize(w * h, f64::INFINITY);
-    for x in 0..w {
-        let mut last: Option<usize> = None;
-        for y in 0..h {
-            let i = y * w + x;
-            if feature[i] == target {
-                last = Some(y);
+    s.run.clear();
+    s.run.resize(w, NONE);
+    for y in 0..h {
+        let yi = y as i64;
+        let row = y * w..(y + 1) * w;
+        for ((last, &f), c) in s
+            .run
+            .iter_mut()
+            .zip(&feature[row.clone()])
+            .zip(&mut s.col[row])
+        {
+            if f == target {
+                *last = yi;
             }
-            s.col[i] = last.map_or(f64::INFINITY, |l| (y - l) as f64);
+            *c = if *last == NONE {
+                f64::INFINITY
+            } else {
+                (yi - *last) as f64
+            };
         }
-        let mut next: Option<usize> = None;
-        for y in (0..h).rev() {
-            let i = y * w + x;
-            if feature[i] == target {
-                next = Some(y);
+    }
+    s.run.fill(NONE);
+    for y in (0..h).rev() {
+        let yi = y as i64;
+        let row = y * w..(y + 1) * w;
+        for ((next, &f), c) in s
+            .run
+            .iter_mut()
+            .zip(&feature[row.clone()])
+            .zip(&mut s.col[row])
+        {
+            if f == target {
+                *next = yi;
             }
-            if let Some(nx) = next {
-                let d = (nx - y) as f64;
-                if d < s.col[i] {
-                    s.col[i] = d;
-                }
+            if *next != NONE {
+                *c = c.min((*next - yi) as f64);
             }
-            s.col[i] *= s.col[i];
+            *c *= *c;
         }
     }
     // Row pass: lower envelope of the parabolas (x - q)^2 + col[q].

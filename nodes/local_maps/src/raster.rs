@@ -4,8 +4,9 @@
 //! Coordinates are in cell units: cell `(i, j)` is the half-open square `[i, i+1) x [j, j+1)`.
 //! A segment covers exactly the cells that contain at least one of its points (end points
 //! included). Crossing parameters are computed directly from the start point at every step
-//! rather than accumulated, so the result depends only on the two end points and an
-//! independent per-cell test (the golden script's) reproduces it.
+//! (`(boundary - start) * (1 / delta)`) rather than accumulated, so the result depends only on
+//! the two end points and an independent per-cell test with the same formula (the golden
+//! script's) reproduces it exactly.
 
 use glam::DVec2;
 
@@ -64,47 +65,104 @@ pub fn traverse(a: DVec2, b: DVec2, max_cells: usize, mut visit: impl FnMut(i64,
     } else {
         0
     };
+    // Reciprocals once, so each crossing parameter is one multiplication from the start point
+    // (never accumulated: it depends only on the end points and the boundary).
+    let (inv_x, inv_y) = (1.0 / d.x, 1.0 / d.y);
+    // Parameter at which the segment leaves the current cell along each axis. Moving in the
+    // positive direction the next cell starts at the boundary itself; moving in the negative
+    // direction the boundary point still belongs to the current cell.
+    let exit_x = |ix: i64| match sx {
+        1 => ((ix + 1) as f64 - a.x) * inv_x,
+        -1 => (ix as f64 - a.x) * inv_x,
+        _ => f64::INFINITY,
+    };
+    let exit_y = |iy: i64| match sy {
+        1 => ((iy + 1) as f64 - a.y) * inv_y,
+        -1 => (iy as f64 - a.y) * inv_y,
+        _ => f64::INFINITY,
+    };
     if !visit(ix, iy) {
         return;
     }
+    let (mut tx, mut ty) = (exit_x(ix), exit_y(iy));
     let mut visited = 1;
     while (ix != ex || iy != ey) && visited < max_cells {
-        // Parameter at which the segment leaves the current cell along each axis. Moving in
-        // the positive direction the next cell starts at the boundary itself; moving in the
-        // negative direction the boundary point still belongs to the current cell.
-        let tx = match sx {
-            1 => ((ix + 1) as f64 - a.x) / d.x,
-            -1 => (ix as f64 - a.x) / d.x,
-            _ => f64::INFINITY,
-        };
-        let ty = match sy {
-            1 => ((iy + 1) as f64 - a.y) / d.y,
-            -1 => (iy as f64 - a.y) / d.y,
-            _ => f64::INFINITY,
-        };
         if tx > 1.0 && ty > 1.0 {
             // Rounding left the end cell unreached; the segment has no more points.
             break;
         }
         if tx < ty {
             ix += sx;
+            tx = exit_x(ix);
         } else if ty < tx {
             iy += sy;
+            ty = exit_y(iy);
         } else if sx == sy {
             // Through a corner with both axes in the same direction: the diagonal cell is next.
             ix += sx;
             iy += sy;
+            tx = exit_x(ix);
+            ty = exit_y(iy);
         } else if sx > 0 {
             // Through a corner in mixed directions: the cell entered along the positive axis
             // starts at the corner, the one along the negative axis just after it.
             ix += 1;
+            tx = exit_x(ix);
         } else {
             iy += 1;
+            ty = exit_y(iy);
         }
         visited += 1;
         if !visit(ix, iy) {
             return;
         }
+    }
+}
+
+/// Like [`traverse`], with crossing parameters accumulated and corner ties broken either way:
+/// a branch-free inner loop for ray-traced clearing, where one cell more or less at an exact
+/// corner does not matter. Visits `|dx| + |dy| + 1` cells (in cells), at most `max_cells`.
+pub fn traverse_fast(a: DVec2, b: DVec2, max_cells: usize, mut visit: impl FnMut(i64, i64)) {
+    if !(a.is_finite() && b.is_finite()) {
+        return;
+    }
+    let d = b - a;
+    let (mut ix, mut iy) = (a.x.floor() as i64, a.y.floor() as i64);
+    let (ex, ey) = (b.x.floor() as i64, b.y.floor() as i64);
+    let sx: i64 = if d.x >= 0.0 { 1 } else { -1 };
+    let sy: i64 = if d.y >= 0.0 { 1 } else { -1 };
+    let first = |i: i64, s: i64, a: f64, d: f64| {
+        if d == 0.0 {
+            f64::INFINITY
+        } else {
+            ((i + i64::from(s > 0)) as f64 - a) / d
+        }
+    };
+    let mut tx = first(ix, sx, a.x, d.x);
+    let mut ty = first(iy, sy, a.y, d.y);
+    let dtx = if d.x == 0.0 {
+        f64::INFINITY
+    } else {
+        (1.0 / d.x).abs()
+    };
+    let dty = if d.y == 0.0 {
+        f64::INFINITY
+    } else {
+        (1.0 / d.y).abs()
+    };
+    let n = ex
+        .abs_diff(ix)
+        .saturating_add(ey.abs_diff(iy))
+        .saturating_add(1);
+    let n = usize::try_from(n).unwrap_or(usize::MAX).min(max_cells);
+    for _ in 0..n {
+        visit(ix, iy);
+        let step_x = tx < ty;
+        let fx = i64::from(step_x);
+        ix += sx * fx;
+        iy += sy * (1 - fx);
+        tx += if step_x { dtx } else { 0.0 };
+        ty += if step_x { 0.0 } else { dty };
     }
 }
 
@@ -161,6 +219,25 @@ mod tests {
         assert_eq!(n, 5);
         assert!(cells((f64::NAN, 0.0), (1.0, 1.0)).is_empty());
         assert!(cells((0.0, 0.0), (f64::INFINITY, 1.0)).is_empty());
+    }
+
+    #[test]
+    fn fast_traversal_covers_the_same_cells_off_corners() {
+        let cases = [
+            ((0.5, 0.5), (3.2, 0.7)),
+            ((2.5, 1.5), (0.1, 1.5)),
+            ((0.31, 0.77), (7.9, 3.13)),
+            ((7.9, 3.13), (0.31, 0.77)),
+            ((4.2, 0.3), (0.7, 5.9)),
+            ((1.5, 1.5), (1.7, 1.2)),
+        ];
+        for (a, b) in cases {
+            let mut fast = Vec::new();
+            traverse_fast(DVec2::new(a.0, a.1), DVec2::new(b.0, b.1), 1000, |i, j| {
+                fast.push((i, j))
+            });
+            assert_eq!(fast, cells(a, b), "{a:?} -> {b:?}");
+        }
     }
 
     #[test]

@@ -78,10 +78,12 @@ def eval_rel(pieces, t):
 def axis_interval(a, d, i):
     """t-interval (lo, lo_closed, hi, hi_closed) per cell index i where a + t d lies in [i, i+1)."""
     i = i.astype(np.float64)
+    if d != 0:
+        inv = 1.0 / d  # the encoder multiplies by the reciprocal too: same rounding
     if d > 0:
-        return (i - a) / d, True, (i + 1.0 - a) / d, False
+        return (i - a) * inv, True, (i + 1.0 - a) * inv, False
     if d < 0:
-        return (i + 1.0 - a) / d, False, (i - a) / d, True
+        return (i + 1.0 - a) * inv, False, (i - a) * inv, True
     inside = (i <= a) & (a < i + 1.0)
     lo = np.where(inside, -np.inf, np.inf)
     hi = np.where(inside, np.inf, -np.inf)
