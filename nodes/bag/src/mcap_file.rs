@@ -646,6 +646,26 @@ impl McapFile {
                     );
                 }
             },
+            #[cfg(feature = "lz4")]
+            "lz4" => {
+                use std::io::Read;
+                let mut out = Vec::with_capacity(expected);
+                // One byte past the expected size, so that a chunk that decompresses larger
+                // than its header says is detected without decompressing all of it.
+                let r = lz4_flex::frame::FrameDecoder::new(compressed)
+                    .take(expected as u64 + 1)
+                    .read_to_end(&mut out);
+                if let Err(e) = r {
+                    return bad(
+                        report,
+                        IssueKind::Decompress {
+                            compression: h.compression.clone(),
+                            reason: e.to_string(),
+                        },
+                    );
+                }
+                out
+            }
             other => {
                 return bad(
                     report,
@@ -739,5 +759,104 @@ impl McapFile {
             data: Arc::new(data),
             messages,
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn record(out: &mut Vec<u8>, opcode: u8, body: &[u8]) {
+        out.push(opcode);
+        out.extend_from_slice(&(body.len() as u64).to_le_bytes());
+        out.extend_from_slice(body);
+    }
+
+    fn string(out: &mut Vec<u8>, s: &str) {
+        out.extend_from_slice(&(s.len() as u32).to_le_bytes());
+        out.extend_from_slice(s.as_bytes());
+    }
+
+    /// An unfinished MCAP file with one channel and one chunk compressed as `compression`.
+    fn file_with_chunk(compression: &str, compress: impl Fn(&[u8]) -> Vec<u8>) -> Vec<u8> {
+        let mut f = MAGIC.to_vec();
+        let mut header = Vec::new();
+        string(&mut header, "ros2");
+        string(&mut header, "test");
+        record(&mut f, op::HEADER, &header);
+        let mut channel = 1u16.to_le_bytes().to_vec();
+        channel.extend_from_slice(&0u16.to_le_bytes());
+        string(&mut channel, "/t");
+        string(&mut channel, "cdr");
+        channel.extend_from_slice(&0u32.to_le_bytes());
+        record(&mut f, op::CHANNEL, &channel);
+        let mut records = Vec::new();
+        for i in 0..4u64 {
+            let mut m = 1u16.to_le_bytes().to_vec();
+            m.extend_from_slice(&(i as u32).to_le_bytes());
+            m.extend_from_slice(&(100 + i).to_le_bytes());
+            m.extend_from_slice(&(100 + i).to_le_bytes());
+            m.extend_from_slice(&[0, 1, 0, 0, i as u8]);
+            record(&mut records, op::MESSAGE, &m);
+        }
+        let data = compress(&records);
+        let mut chunk = Vec::new();
+        chunk.extend_from_slice(&100u64.to_le_bytes());
+        chunk.extend_from_slice(&103u64.to_le_bytes());
+        chunk.extend_from_slice(&(records.len() as u64).to_le_bytes());
+        chunk.extend_from_slice(&crc32fast::hash(&records).to_le_bytes());
+        string(&mut chunk, compression);
+        chunk.extend_from_slice(&(data.len() as u64).to_le_bytes());
+        chunk.extend_from_slice(&data);
+        record(&mut f, op::CHUNK, &chunk);
+        f
+    }
+
+    fn read(bytes: &[u8]) -> (usize, ReadReport) {
+        let dir = tempfile::tempdir().expect("tmp");
+        let path = dir.path().join("t.mcap");
+        std::fs::write(&path, bytes).expect("write");
+        let mut report = ReadReport::default();
+        let mut f = McapFile::open(&path, ReadOptions::default(), &mut report).expect("open");
+        let n = f
+            .blocks
+            .clone()
+            .iter()
+            .filter_map(|b| f.load(&b.kind, &mut report))
+            .map(|l| l.messages.len())
+            .sum();
+        (n, report)
+    }
+
+    #[test]
+    fn uncompressed_chunk_without_summary_is_scanned() {
+        let (n, report) = read(&file_with_chunk("", |r| r.to_vec()));
+        assert_eq!(n, 4);
+        assert_eq!(report.issues.len(), 1);
+        assert_eq!(report.issues[0].kind, IssueKind::NoSummary);
+    }
+
+    #[cfg(feature = "lz4")]
+    #[test]
+    fn lz4_chunk_is_read() {
+        use std::io::Write;
+        let file = file_with_chunk("lz4", |r| {
+            let mut enc = lz4_flex::frame::FrameEncoder::new(Vec::new());
+            enc.write_all(r).expect("lz4");
+            enc.finish().expect("lz4 finish")
+        });
+        let (n, report) = read(&file);
+        assert_eq!(n, 4, "{report}");
+    }
+
+    #[cfg(not(feature = "lz4"))]
+    #[test]
+    fn lz4_chunk_is_reported_unsupported_without_the_feature() {
+        let (n, report) = read(&file_with_chunk("lz4", |r| r.to_vec()));
+        assert_eq!(n, 0);
+        assert!(report.issues.iter().any(|i| i.kind
+            == IssueKind::UnsupportedCompression {
+                compression: "lz4".into()
+            }));
     }
 }
