@@ -211,3 +211,129 @@ fn dump_with_runtime_keys<P: NodeParams>(
         message: e.to_string(),
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use serde::{Deserialize, Serialize};
+    use swan_common::params::{Violation, check_range};
+
+    #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+    #[serde(deny_unknown_fields, default)]
+    struct P {
+        rate_hz: f64,
+        frame: String,
+    }
+
+    impl Default for P {
+        fn default() -> Self {
+            Self {
+                rate_hz: 10.0,
+                frame: "odom".into(),
+            }
+        }
+    }
+
+    impl NodeParams for P {
+        fn validate(&self) -> Result<(), Violation> {
+            check_range("rate_hz", self.rate_hz, 0.1, 100.0)
+        }
+    }
+
+    fn run(args: &[&str]) -> (Result<Startup<P>, InitError>, String, String) {
+        let (mut out, mut err) = (Vec::new(), Vec::new());
+        let r = init_from::<P>(
+            "tester",
+            args.iter().map(|s| s.to_string()),
+            &mut out,
+            &mut err,
+        );
+        (
+            r,
+            String::from_utf8_lossy(&out).into_owned(),
+            String::from_utf8_lossy(&err).into_owned(),
+        )
+    }
+
+    #[test]
+    fn check_params_reports_ok_or_the_offender_and_exit_code() {
+        let (r, out, _) = run(&["--check-params"]);
+        assert!(matches!(r, Ok(Startup::Exit(0))));
+        assert!(out.contains("OK") && out.contains("/tester"), "{out}");
+        let (r, _, err) = run(&["--check-params", "--ros-args", "-p", "rate_hz:=500"]);
+        assert!(matches!(r, Ok(Startup::Exit(EXIT_BAD_PARAMS))));
+        assert!(
+            err.contains("rate_hz") && err.contains("500") && err.contains("[0.1, 100]"),
+            "{err}"
+        );
+        let (r, _, err) = run(&["--check-params", "--ros-args", "--bogus"]);
+        assert!(matches!(r, Ok(Startup::Exit(EXIT_BAD_PARAMS))));
+        assert!(err.contains("--bogus"), "{err}");
+    }
+
+    #[test]
+    fn dump_params_is_a_params_file_that_loads_back() {
+        let (r, out, _) = run(&[
+            "--dump-params",
+            "--ros-args",
+            "-p",
+            "rate_hz:=20",
+            "-p",
+            "use_sim_time:=true",
+        ]);
+        assert!(matches!(r, Ok(Startup::Exit(0))));
+        assert!(
+            out.contains("tester:") && out.contains("ros__parameters:"),
+            "{out}"
+        );
+        let dir = std::env::temp_dir().join(format!("swan-ros-dump-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).expect("mkdir");
+        let file = dir.join("dump.yaml");
+        std::fs::write(&file, &out).expect("write");
+        let (r, _, _) = run(&["--ros-args", "--params-file", &file.to_string_lossy()]);
+        let Ok(Startup::Run(ctx, p)) = r else {
+            panic!("the dump must load: {out}");
+        };
+        assert_eq!(p.rate_hz, 20.0);
+        assert!(ctx.use_sim_time);
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    #[test]
+    fn names_remaps_and_program_args_come_through() {
+        let (r, _, _) = run(&[
+            "--scene",
+            "x",
+            "--ros-args",
+            "-r",
+            "__node:=renamed",
+            "-r",
+            "__ns:=/robot",
+            "-r",
+            "scan:=/scan_front",
+        ]);
+        let Ok(Startup::Run(ctx, p)) = r else {
+            panic!("must run");
+        };
+        assert_eq!(ctx.name, "renamed");
+        assert_eq!(ctx.namespace, "/robot");
+        assert_eq!(ctx.fully_qualified_name(), "/robot/renamed");
+        assert_eq!(ctx.program_args(), ["--scene", "x"]);
+        assert_eq!(ctx.ros_args.resolve_topic("renamed", "scan"), "/scan_front");
+        assert_eq!(ctx.ros_args.resolve_topic("renamed", "odom"), "/robot/odom");
+        assert_eq!(p, P::default());
+        assert!(!ctx.use_sim_time);
+    }
+
+    #[test]
+    fn invalid_params_without_check_are_errors_naming_node_and_key() {
+        let (r, _, _) = run(&["--ros-args", "-p", "frame_typo:=x"]);
+        let e = match r {
+            Err(e) => e.to_string(),
+            Ok(_) => panic!("must fail"),
+        };
+        assert!(e.contains("/tester") && e.contains("frame_typo"), "{e}");
+        let (r, _, _) = run(&["--ros-args", "--log-level", "chatty"]);
+        assert!(matches!(r, Err(InitError::LogLevel(_))));
+    }
+}
