@@ -166,6 +166,92 @@ pub struct PlannerStatus {
     pub rejected_inputs: u32,
 }
 
+impl ReplanReason {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            ReplanReason::Initial => "initial",
+            ReplanReason::NewWeights => "new_weights",
+            ReplanReason::NewGoal => "new_goal",
+            ReplanReason::PredictedCollision => "predicted_collision",
+            ReplanReason::TrackingError => "tracking_error",
+            ReplanReason::Periodic => "periodic",
+            ReplanReason::PlanExhausted => "plan_exhausted",
+        }
+    }
+}
+
+impl PlanSource {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            PlanSource::None => "none",
+            PlanSource::Unchanged => "unchanged",
+            PlanSource::Optimised => "optimised",
+            PlanSource::KeptPrevious => "kept_previous",
+            PlanSource::Braking => "braking",
+        }
+    }
+}
+
+impl std::fmt::Display for FailureReason {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            FailureReason::NonFinite => write!(f, "objective or trajectory not finite"),
+            FailureReason::Unreachable => write!(f, "no free space toward the goal"),
+            FailureReason::InCollision {
+                time_s,
+                clearance_m,
+                with_person,
+                position_m,
+            } => {
+                write!(
+                    f,
+                    "plan collides at t = {time_s:.2} s, clearance {clearance_m:.2} m, "
+                )?;
+                match with_person {
+                    Some(id) => write!(f, "person {id}")?,
+                    None => write!(f, "static obstacle")?,
+                }
+                write!(f, " at ({:.2}, {:.2})", position_m.x, position_m.y)
+            }
+        }
+    }
+}
+
+impl PlannerStatus {
+    /// One line for the status message's `message` field.
+    pub fn message(&self) -> String {
+        let mut m = format!("source={}", self.source.as_str());
+        if let Some(r) = self.replan_reason {
+            m += &format!(" reason={}", r.as_str());
+        }
+        if self.warm_started {
+            m += " warm";
+        }
+        if let Some(stop) = self.solver_stop {
+            m += &format!(" solver={stop:?} iterations={}", self.iterations);
+        }
+        if let Some(f) = &self.failure {
+            m += &format!(" failure=\"{f}\"");
+        }
+        if self.goal_reached {
+            m += " goal_reached";
+        }
+        if self.front_end_reached_goal == Some(false) {
+            m += " goal_unreachable_stopping_short";
+        }
+        if let Some(e) = &self.front_end_error {
+            m += &format!(" front_end=\"{e}\"");
+        }
+        if self.dropped_people > 0 {
+            m += &format!(" dropped_people={}", self.dropped_people);
+        }
+        if self.rejected_inputs > 0 {
+            m += &format!(" rejected_inputs={}", self.rejected_inputs);
+        }
+        m
+    }
+}
+
 /// What the node publishes.
 #[derive(Clone, Debug, PartialEq)]
 pub struct PlannerOutput {

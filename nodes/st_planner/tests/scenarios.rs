@@ -519,6 +519,11 @@ fn failure_keeps_previous_plan_or_brakes() {
     input.costmap = None;
     let out = Planner::update(&params, &mut state, input);
     assert_eq!(out.status.source, PlanSource::Braking, "{:?}", out.status);
+    let msg = out.status.message();
+    assert!(
+        msg.contains("source=braking") && msg.contains("person 4"),
+        "{msg}"
+    );
     assert!(out.status.consecutive_failures >= 2);
     let br = out.trajectory.expect("braking trajectory");
     let end = br.eval_rel(br.duration_s());
