@@ -1,39 +1,44 @@
-//! Trains the leg classifier and writes the model file.
+//! Trains the leg classifier on labelled simulator scans and writes the model file.
 //!
 //! ```text
 //! cargo run -p swan-leg-tracker --example train_leg_classifier --release -- \
-//!     [--out nodes/leg_tracker/models/leg_classifier.json] [--scenes 4000] [--seed 1]
+//!     [--out nodes/leg_tracker/models/leg_classifier.json] [--episodes 240] [--seed 1]
 //! ```
 //!
-//! Labelled scans come from randomised scenes so that the model generalises beyond one
-//! simulator or one lidar: angular resolution 0.25-0.5 deg, rates 7.5-40 Hz, maximum ranges
-//! 5.6-30 m, range noise 3-30 mm, mixed pixels at depth edges, leg radii 4-9 cm (bare legs
-//! to wide trousers), skirts and coats (one wide arc), people walking at any gait phase and
-//! people standing still, corridors, boxes (corners), pillars and thin posts. Clusters are
-//! labelled from which beam hit a person (see `training::samples`), with the tracker's own
-//! segmentation and features. A held-out set from another seed gives the figures written
-//! into the model's provenance.
+//! Each episode is a `swan-sim` run (social-force crowd with swinging legs, two lidars with
+//! per-beam labels, a robot driving through) in a random scene: corridors and halls of
+//! random width with boxes (most episodes), the junction world, or the open 31-person area.
+//! Randomised per episode for generalisation beyond this simulator: angular resolution
+//! 0.25-0.5 deg, maximum range 5.6-30 m, lidar rate 10 or 25 Hz, range noise 3-30 mm, mixed
+//! pixels added at depth edges, leg radius 4.5-9 cm and leg spacing (bare legs to wide
+//! trousers), skirts and coats (wide, nearly merged leg circles), long pauses at route ends
+//! (people standing still), robot speed 0-1.2 m/s. Clusters are labelled from which beam hit
+//! a person (see `training::samples`), with the tracker's own segmentation and features.
+//! Episodes from a second seed give the held-out figures written into the model file.
 
 use anyhow::{Context, Result, bail};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use std::f64::consts::PI;
-use swan_common::{DVec2, Pose2, Time};
+use swan_common::Pose2;
 use swan_leg_tracker::classifier::{Confusion, Sample, TrainConfig, train};
-use swan_leg_tracker::synth::{Circle, Lidar, World, cast, legs};
-use swan_leg_tracker::training::{BeamLabel, balance, labelled_clusters, samples};
+use swan_leg_tracker::training::{add_mixed_pixels, balance, labelled_clusters, samples};
+use swan_sim::crowd::CrowdParams;
+use swan_sim::lidar::LidarParams;
+
+#[path = "support/simrun.rs"]
+mod simrun;
 use swan_leg_tracker::{LegClassifier, LegTrackerParams};
 
 struct Args {
     out: String,
-    scenes: usize,
+    episodes: usize,
     seed: u64,
 }
 
 fn parse_args() -> Result<Args> {
     let mut a = Args {
         out: "nodes/leg_tracker/models/leg_classifier.json".into(),
-        scenes: 4000,
+        episodes: 240,
         seed: 1,
     };
     let mut it = std::env::args().skip(1);
@@ -41,111 +46,99 @@ fn parse_args() -> Result<Args> {
         let v = it.next().with_context(|| format!("{k} needs a value"))?;
         match k.as_str() {
             "--out" => a.out = v,
-            "--scenes" => a.scenes = v.parse().context("--scenes")?,
+            "--episodes" => a.episodes = v.parse().context("--episodes")?,
             "--seed" => a.seed = v.parse().context("--seed")?,
-            _ => bail!("unknown argument {k} (known: --out, --scenes, --seed)"),
+            _ => bail!("unknown argument {k} (known: --out, --episodes, --seed)"),
         }
     }
     Ok(a)
 }
 
-/// One random scene around a robot at the origin, and the lidar that looks at it.
-fn scene(rng: &mut ChaCha8Rng) -> (World, Lidar) {
-    let mut w = World::default();
-    // A corridor or a room edge at a random orientation.
-    let yaw = rng.random_range(-PI..PI);
-    let rot = |p: DVec2| DVec2::from_angle(yaw).rotate(p);
-    let half = rng.random_range(1.2..5.0);
-    let len = 40.0;
-    for side in [-1.0, 1.0] {
-        if rng.random_bool(0.85) {
-            w.walls.push((
-                rot(DVec2::new(-len, side * half)),
-                rot(DVec2::new(len, side * half)),
-            ));
-        }
-    }
-    // Boxes (corners, short walls), pillars and thin posts: the usual false-leg sources.
-    for _ in 0..rng.random_range(0..5) {
-        let c = DVec2::from_angle(rng.random_range(-PI..PI)) * rng.random_range(1.0..10.0);
-        let s = rng.random_range(0.2..1.5);
-        let a = rng.random_range(0.0..PI);
-        let q: Vec<DVec2> = (0..4)
-            .map(|k| c + DVec2::from_angle(a + k as f64 * PI / 2.0) * s * 0.7)
-            .collect();
-        for k in 0..4 {
-            w.walls.push((q[k], q[(k + 1) % 4]));
-        }
-    }
-    for _ in 0..rng.random_range(0..3) {
-        let c = DVec2::from_angle(rng.random_range(-PI..PI)) * rng.random_range(1.0..10.0);
-        let r = if rng.random_bool(0.5) {
-            rng.random_range(0.12..0.3)
-        } else {
-            rng.random_range(0.01..0.025)
-        };
-        w.circles.push(Circle {
-            centre_m: c,
-            radius_m: r,
-            label: BeamLabel::Static,
-        });
-    }
-    for id in 0..rng.random_range(1..14u64) {
-        let c = DVec2::from_angle(rng.random_range(-PI..PI)) * rng.random_range(0.8..12.0);
-        let heading = DVec2::from_angle(rng.random_range(-PI..PI));
-        if rng.random_bool(0.15) {
-            // Skirt or long coat: one wide arc, legs hidden inside.
-            w.circles.push(Circle {
-                centre_m: c,
-                radius_m: rng.random_range(0.15..0.3),
-                label: BeamLabel::Person(id),
-            });
-            continue;
-        }
-        let standing = rng.random_bool(0.25);
-        let stride = if standing {
-            rng.random_range(0.0..0.25)
-        } else {
-            rng.random_range(0.3..0.9)
-        };
-        let phase = rng.random_range(-PI..PI);
-        let radius = rng.random_range(0.04..0.09);
-        w.circles
-            .extend(legs(id, c, heading, phase, stride, radius));
-    }
-    let max_range = [5.6, 8.0, 12.0, 20.0, 30.0][rng.random_range(0..5)];
-    let lidar = Lidar {
-        fov_rad: rng.random_range(200.0f64..360.0).to_radians(),
-        increment_rad: rng.random_range(0.25f64..0.5).to_radians(),
-        range_max_m: max_range,
-        rate_hz: rng.random_range(7.5..40.0),
-        range_noise_std_m: rng.random_range(0.003..0.03),
-        mixed_pixel_probability: rng.random_range(0.0..0.6),
+/// One episode's simulator settings.
+fn episode(
+    rng: &mut ChaCha8Rng,
+) -> Result<(swan_sim::world::World, CrowdParams, Vec<LidarParams>, f64)> {
+    let u: f64 = rng.random();
+    let spec = if u < 0.7 {
+        simrun::random_scene(rng)
+    } else if u < 0.85 {
+        simrun::junction_scene()
+    } else {
+        simrun::open31_scene()
     };
-    (w, lidar)
+    let world = swan_sim::world::World::from_spec(&spec, std::path::Path::new("(generated)"))?;
+    let mut crowd = CrowdParams::default();
+    if rng.random_bool(0.15) {
+        // Skirt or coat: wide leg circles almost on top of each other, little swing.
+        crowd.leg_radius_mean_m = rng.random_range(0.15..0.22);
+        crowd.leg_radius_spread_m = 0.01;
+        crowd.leg_lateral_offset_m = rng.random_range(0.0..0.05);
+        crowd.leg_swing_fraction = rng.random_range(0.05..0.3);
+    } else {
+        crowd.leg_radius_mean_m = rng.random_range(0.045..0.09);
+        crowd.leg_radius_spread_m = rng.random_range(0.0..0.02);
+        crowd.leg_lateral_offset_m = rng.random_range(0.07..0.14);
+        crowd.leg_swing_fraction = rng.random_range(0.3..0.9);
+    }
+    crowd.desired_speed_mean_mps = rng.random_range(0.7..1.5);
+    crowd.pause_max_s = rng.random_range(0.5..10.0);
+    let inc = rng.random_range(0.25f64..0.5).to_radians();
+    let fov = 270f64.to_radians();
+    let range_max = [5.6, 10.0, 20.0, 30.0][rng.random_range(0..4)];
+    let rate = if rng.random_bool(0.7) { 10.0 } else { 25.0 };
+    let noise = rng.random_range(0.003..0.03);
+    let lidars = [LidarParams::default_front(), LidarParams::default_rear()]
+        .into_iter()
+        .map(|l| LidarParams {
+            fov_rad: fov,
+            beams: (fov / inc).round() as i64 + 1,
+            range_max_m: range_max,
+            range_noise_std_m: noise,
+            rate_hz: rate,
+            ..l
+        })
+        .collect();
+    Ok((world, crowd, lidars, rng.random_range(0.0..1.2)))
 }
 
-fn dataset(params: &LegTrackerParams, scenes: usize, seed: u64) -> Vec<Sample> {
+fn dataset(params: &LegTrackerParams, episodes: usize, seed: u64) -> Result<Vec<Sample>> {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let mut out = Vec::new();
-    for k in 0..scenes {
-        let (w, lidar) = scene(&mut rng);
-        let mount = Pose2::new(0.8, 0.3, rng.random_range(-PI..PI));
-        let robot = Pose2::new(0.0, 0.0, 0.0);
-        let stamp = Time::from_secs_f64(k as f64 * 0.1);
-        let (s, labels) = cast(&w, robot, mount, "laser", stamp, &lidar, &mut rng);
-        out.extend(samples(&labelled_clusters(
-            params, &s, &labels, mount, robot,
-        )));
+    for e in 0..episodes {
+        let (world, crowd, lidars, speed) = episode(&mut rng)?;
+        let mixed = rng.random_range(0.0..0.5);
+        let mounts: Vec<Pose2> = lidars.iter().map(LidarParams::mount_pose).collect();
+        let mut run = simrun::SimRun::new(world, crowd, lidars, speed, seed * 100_000 + e as u64);
+        let mut k = 0usize;
+        while run.t_s < 8.0 {
+            for ls in run.step() {
+                k += 1;
+                // Skip the first second (people placed, not yet walking) and keep every
+                // fourth scan, so that consecutive samples are not near-copies.
+                if run.t_s < 1.0 || k % 4 != 0 {
+                    continue;
+                }
+                let i = if ls.scan.frame_id == "laser_front" {
+                    0
+                } else {
+                    1
+                };
+                let mut scan = ls.scan;
+                let mut labels = simrun::tracker_labels(&ls.labels);
+                add_mixed_pixels(&mut scan, &mut labels, mixed, &mut rng);
+                let c = labelled_clusters(params, &scan, &labels, mounts[i], run.robot);
+                out.extend(samples(&c));
+            }
+        }
     }
-    out
+    Ok(out)
 }
 
 fn main() -> Result<()> {
     let args = parse_args()?;
     let params = LegTrackerParams::default();
-    let mut train_set = dataset(&params, args.scenes, args.seed);
-    let test_set = dataset(&params, args.scenes / 4, args.seed + 1000);
+    let mut train_set = dataset(&params, args.episodes, args.seed)?;
+    let test_set = dataset(&params, (args.episodes / 4).max(1), args.seed + 1000)?;
     let pos = train_set.iter().filter(|s| s.is_leg).count();
     println!(
         "training samples: {} ({} legs, {} other); held-out: {}",
@@ -167,8 +160,8 @@ fn main() -> Result<()> {
     );
     let provenance = serde_json::json!({
         "made_by": "cargo run -p swan-leg-tracker --example train_leg_classifier --release",
-        "source": "swan_leg_tracker::synth randomised scenes (see the example's doc comment)",
-        "scenes": args.scenes,
+        "source": "swan-sim labelled lidar scans, randomised episodes (see the example's doc comment)",
+        "episodes": args.episodes,
         "seed": args.seed,
         "train_samples": train_set.len(),
         "train_legs": pos,

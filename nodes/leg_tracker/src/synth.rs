@@ -3,7 +3,6 @@
 //! simulator (`swan-sim`) is the real scan source for training and evaluation.
 
 use crate::training::BeamLabel;
-use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Normal};
 use swan_common::{DVec2, Pose2, Scan, Time};
@@ -116,23 +115,7 @@ pub fn cast(
             labels.push(BeamLabel::Unknown);
         }
     }
-    if lidar.mixed_pixel_probability > 0.0 {
-        for i in 0..n.saturating_sub(1) {
-            let (a, b) = (ranges[i], ranges[i + 1]);
-            if a.is_finite()
-                && b.is_finite()
-                && (a - b).abs() > 0.3
-                && rng.random_bool(lidar.mixed_pixel_probability.min(1.0))
-            {
-                // The nearer beam's footprint spills onto the far surface.
-                let k = if a < b { i } else { i + 1 };
-                let u: f32 = rng.random_range(0.1..0.9);
-                ranges[k] = a.min(b) + u * (a - b).abs();
-                labels[k] = BeamLabel::Unknown;
-            }
-        }
-    }
-    let scan = Scan {
+    let mut scan = Scan {
         stamp,
         frame_id: frame_id.into(),
         angle_min_rad: amin,
@@ -144,6 +127,7 @@ pub fn cast(
         ranges_m: ranges,
         intensities: vec![],
     };
+    crate::training::add_mixed_pixels(&mut scan, &mut labels, lidar.mixed_pixel_probability, rng);
     (scan, labels)
 }
 

@@ -8,6 +8,8 @@ use crate::classifier::Sample;
 use crate::input::{self, CleanScan, InputStats, OdomBuffer};
 use crate::params::LegTrackerParams;
 use crate::segment::{self, Cluster, Features};
+use rand::Rng;
+use rand_chacha::ChaCha8Rng;
 use swan_common::{Pose2, Scan};
 
 /// What one beam hit, as the labelling source knows it.
@@ -100,6 +102,37 @@ pub fn samples(clusters: &[LabelledCluster]) -> Vec<Sample> {
             })
         })
         .collect()
+}
+
+/// Augments a scan with mixed pixels: at each depth edge (neighbours more than 0.3 m apart)
+/// with probability `probability`, the nearer beam's footprint spills onto the far surface
+/// and it reads a range in between, as real lidars do at leg and wall edges. Such beams are
+/// labelled `Unknown`.
+pub fn add_mixed_pixels(
+    scan: &mut Scan,
+    labels: &mut [BeamLabel],
+    probability: f64,
+    rng: &mut ChaCha8Rng,
+) {
+    if probability.is_nan() || probability <= 0.0 {
+        return;
+    }
+    let r = &mut scan.ranges_m;
+    for i in 0..r.len().saturating_sub(1) {
+        let (a, b) = (r[i], r[i + 1]);
+        if a.is_finite()
+            && b.is_finite()
+            && (a - b).abs() > 0.3
+            && rng.random_bool(probability.min(1.0))
+        {
+            let k = if a < b { i } else { i + 1 };
+            let u: f32 = rng.random_range(0.1..0.9);
+            r[k] = a.min(b) + u * (a - b).abs();
+            if let Some(l) = labels.get_mut(k) {
+                *l = BeamLabel::Unknown;
+            }
+        }
+    }
 }
 
 /// Sets weights so that both classes carry the same total weight.

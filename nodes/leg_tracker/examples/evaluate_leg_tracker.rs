@@ -1,0 +1,235 @@
+//! Evaluates the whole tracker against simulator ground truth and prints CLEAR-MOT figures.
+//!
+//! ```text
+//! cargo run -p swan-leg-tracker --example evaluate_leg_tracker --release -- \
+//!     [--scene junction|open31|path/to/scene.yaml]... [--runs 3] [--seconds 60] [--seed 7]
+//! ```
+//!
+//! Each run drives the robot (exact odometry, 0.8 m/s) between a start and a goal of the
+//! scene through a `swan-sim` crowd, with the two default lidars (541 beams over 270 deg,
+//! 10 Hz, 1 cm noise, scan phases 37 ms apart), and feeds every scan to the tracker as it
+//! arrives. At every front-lidar scan the confirmed people are compared with the simulator's
+//! people (`metrics::MotAccumulator`, 0.5 m match threshold): a person hit by fewer than 3
+//! beams in the latest scans of both lidars is not visible and counts neither as a miss nor,
+//! if tracked, as a false positive. Within 5 m of the robot and beyond are reported apart;
+//! velocity error is over matches whose track is older than 1 s, against two truths: the
+//! simulator's instantaneous velocity (which carries the social-force model's random
+//! fluctuation force, jitter no sensor can see) and the person's displacement over the last
+//! 0.5 s (what a tracker can measure). The first 2 s are not scored (tracks are being born).
+
+use anyhow::{Context, Result, bail};
+use std::collections::{HashMap, VecDeque};
+use swan_common::{DVec2, Time};
+use swan_leg_tracker::metrics::{Frame, Hypothesis, MotAccumulator, RegionMetrics, TruthPerson};
+use swan_leg_tracker::{LegTrackerParams, State, update};
+use swan_sim::crowd::CrowdParams;
+use swan_sim::lidar::{BeamLabel, LidarParams};
+
+#[path = "support/simrun.rs"]
+mod simrun;
+
+struct Args {
+    scenes: Vec<String>,
+    runs: u64,
+    seconds: f64,
+    seed: u64,
+    /// `key=value` overrides of the tracker parameters (dotted keys, JSON or plain values).
+    overrides: Vec<(String, String)>,
+}
+
+fn parse_args() -> Result<Args> {
+    let mut a = Args {
+        scenes: Vec::new(),
+        runs: 3,
+        seconds: 60.0,
+        seed: 7,
+        overrides: Vec::new(),
+    };
+    let mut it = std::env::args().skip(1);
+    while let Some(k) = it.next() {
+        let v = it.next().with_context(|| format!("{k} needs a value"))?;
+        match k.as_str() {
+            "--scene" => a.scenes.push(v),
+            "--runs" => a.runs = v.parse().context("--runs")?,
+            "--seconds" => a.seconds = v.parse().context("--seconds")?,
+            "--seed" => a.seed = v.parse().context("--seed")?,
+            "--set" => {
+                let (key, value) = v.split_once('=').context("--set needs key=value")?;
+                a.overrides.push((key.to_string(), value.to_string()));
+            }
+            _ => bail!("unknown argument {k} (known: --scene, --runs, --seconds, --seed, --set)"),
+        }
+    }
+    if a.scenes.is_empty() {
+        a.scenes = vec!["junction".into(), "open31".into()];
+    }
+    Ok(a)
+}
+
+fn print_region(name: &str, r: &RegionMetrics) {
+    println!(
+        "  {name:<7} MOTA {:6.3}  MOTP {:5.3} m  precision {:5.3}  recall {:5.3}  \
+         IDSW {:4} ({:5.2}/min)  vel.err {:5.3} m/s (n={})  GT {}  FP {}  FN {}",
+        r.mota,
+        r.motp_m,
+        r.precision,
+        r.recall,
+        r.id_switches,
+        r.id_switches_per_min,
+        r.velocity_error_mps,
+        r.velocity_samples,
+        r.truth,
+        r.false_positives,
+        r.misses
+    );
+}
+
+fn main() -> Result<()> {
+    let args = parse_args()?;
+    let params = with_overrides(&args.overrides)?;
+    for scene in &args.scenes {
+        let mut acc = MotAccumulator::standard();
+        let mut acc_smooth = MotAccumulator::standard();
+        let mut total_time_us = 0u128;
+        let mut updates = 0u64;
+        let mut time_offset = 0.0;
+        for run_i in 0..args.runs {
+            let world = simrun::load_scene(scene)?;
+            let lidars = vec![LidarParams::default_front(), LidarParams::default_rear()];
+            let mounts: Vec<_> = lidars
+                .iter()
+                .map(|l| (l.frame_id.clone(), l.mount_pose()))
+                .collect();
+            let mut run = simrun::SimRun::new(
+                world,
+                CrowdParams::default(),
+                lidars,
+                0.8,
+                args.seed + run_i,
+            );
+            let mut state = State::new(&params)?;
+            for (f, m) in &mounts {
+                state.set_lidar_mount(f, *m);
+            }
+            let mut hits: HashMap<String, HashMap<u64, usize>> = HashMap::new();
+            let mut history: HashMap<u64, VecDeque<(f64, DVec2)>> = HashMap::new();
+            while run.t_s < args.seconds {
+                let scans = run.step();
+                let t = Time::from_secs_f64(run.t_s);
+                state.push_odometry(&params, t, run.robot);
+                for ls in scans {
+                    let mut per_person = HashMap::new();
+                    for l in &ls.labels {
+                        if let BeamLabel::Leg { person_id, .. } = l {
+                            *per_person.entry(*person_id).or_insert(0usize) += 1;
+                        }
+                    }
+                    let frame_id = ls.scan.frame_id.clone();
+                    hits.insert(frame_id.clone(), per_person);
+                    let t0 = std::time::Instant::now();
+                    let out = update(&params, &mut state, std::slice::from_ref(&ls.scan));
+                    total_time_us += t0.elapsed().as_micros();
+                    updates += 1;
+                    if frame_id != "laser_front" || run.t_s < 2.0 {
+                        continue;
+                    }
+                    let age: HashMap<u64, f64> =
+                        out.tracks.iter().map(|t| (t.id, t.age_s)).collect();
+                    for p in &run.crowd.people {
+                        let h = history.entry(p.id).or_default();
+                        h.push_back((run.t_s, p.position_m));
+                        while h.len() > 6 {
+                            h.pop_front();
+                        }
+                    }
+                    let truth: Vec<TruthPerson> = run
+                        .crowd
+                        .people
+                        .iter()
+                        .map(|p| {
+                            let seen: usize = hits
+                                .values()
+                                .map(|h| h.get(&p.id).copied().unwrap_or(0))
+                                .sum();
+                            TruthPerson {
+                                id: p.id,
+                                position_m: p.position_m,
+                                velocity_mps: p.velocity_mps,
+                                visible: seen >= 3,
+                            }
+                        })
+                        .collect();
+                    let hypotheses = out
+                        .people
+                        .iter()
+                        .map(|p| Hypothesis {
+                            // Identities must not collide across runs.
+                            id: p.id + 1_000_000 * run_i,
+                            position_m: p.position_m,
+                            velocity_mps: p.velocity_mps,
+                            age_s: age.get(&p.id).copied().unwrap_or(0.0),
+                        })
+                        .collect();
+                    let mut frame = Frame {
+                        time_s: time_offset + run.t_s,
+                        robot_m: run.robot.position(),
+                        truth: truth_with_run(truth, run_i),
+                        hypotheses,
+                    };
+                    acc.add_frame(&frame);
+                    for (p, ped) in frame.truth.iter_mut().zip(&run.crowd.people) {
+                        if let Some(h) = history.get(&ped.id).filter(|h| h.len() == 6) {
+                            let ((t0, p0), (t1, p1)) = (h[0], h[5]);
+                            p.velocity_mps = (p1 - p0) / (t1 - t0);
+                        }
+                    }
+                    acc_smooth.add_frame(&frame);
+                }
+            }
+            time_offset += args.seconds + 1.0;
+        }
+        let s = acc.summary();
+        println!(
+            "scene {scene}: {} runs x {} s, {} scored frames, mean update {:.1} us (one scan)",
+            args.runs,
+            args.seconds,
+            s.frames,
+            total_time_us as f64 / updates.max(1) as f64
+        );
+        print_region("<=5m", &s.near);
+        print_region(">5m", &s.far);
+        print_region("all", &s.all);
+        let v = acc_smooth.summary();
+        println!(
+            "  velocity error against 0.5 s displacement: <=5m {:.3} m/s, >5m {:.3} m/s, all {:.3} m/s",
+            v.near.velocity_error_mps, v.far.velocity_error_mps, v.all.velocity_error_mps
+        );
+    }
+    Ok(())
+}
+
+fn with_overrides(overrides: &[(String, String)]) -> Result<LegTrackerParams> {
+    use swan_common::params::NodeParams;
+    let mut v = serde_json::to_value(LegTrackerParams::default())?;
+    for (key, value) in overrides {
+        let mut node = &mut v;
+        for part in key.split('.') {
+            node = node
+                .get_mut(part)
+                .with_context(|| format!("unknown parameter {key}"))?;
+        }
+        *node = serde_json::from_str(value)
+            .unwrap_or_else(|_| serde_json::Value::String(value.clone()));
+    }
+    let p: LegTrackerParams = serde_json::from_value(v).context("parameter overrides")?;
+    p.validate()
+        .map_err(|e| anyhow::anyhow!("{} = {}: allowed {}", e.key, e.value, e.allowed))?;
+    Ok(p)
+}
+
+fn truth_with_run(mut t: Vec<TruthPerson>, run: u64) -> Vec<TruthPerson> {
+    for p in &mut t {
+        p.id += 1_000_000 * run;
+    }
+    t
+}

@@ -1,0 +1,348 @@
+//! Shared by the training and evaluation programs: scenes for the simulator (`swan-sim`) and
+//! a small loop that steps its crowd, drives a robot along a line and takes labelled scans
+//! from its lidars.
+
+#![allow(dead_code)]
+
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use std::f64::consts::PI;
+use std::path::Path;
+use swan_common::{DVec2, Footprint, Pose2, Time};
+use swan_sim::crowd::{self, CrowdParams, CrowdState, RobotObstacle};
+use swan_sim::lidar::{BeamLabel as SimLabel, LabelledScan, Lidar, LidarParams};
+use swan_sim::world::{
+    BoxSpec, ObstacleSpec, PedestrianSpec, RobotTaskSpec, RouteMode, SceneFile, WallSpec, World,
+};
+
+/// Maps the simulator's beam labels onto the tracker's.
+pub fn tracker_labels(labels: &[SimLabel]) -> Vec<swan_leg_tracker::training::BeamLabel> {
+    use swan_leg_tracker::training::BeamLabel as L;
+    labels
+        .iter()
+        .map(|l| match l {
+            SimLabel::NoReturn => L::Unknown,
+            SimLabel::Static(_) => L::Static,
+            SimLabel::Leg { person_id, .. } => L::Person(*person_id),
+        })
+        .collect()
+}
+
+fn wall(points: &[[f64; 2]]) -> WallSpec {
+    WallSpec {
+        points: points.to_vec(),
+        closed: false,
+    }
+}
+
+/// The paper's training world as this program builds it when no scene file is given: two
+/// 3 m wide, 20 m long corridors crossing at a junction at the origin, 17 people walking
+/// back and forth between corridor ends (ends shared in turn), robot at the ends.
+pub fn junction_scene() -> SceneFile {
+    let (h, l) = (1.5, 10.0);
+    let walls = vec![
+        wall(&[[-l, h], [-h, h], [-h, l]]),
+        wall(&[[h, l], [h, h], [l, h]]),
+        wall(&[[l, -h], [h, -h], [h, -l]]),
+        wall(&[[-h, -l], [-h, -h], [-l, -h]]),
+    ];
+    let ends = [[-9.0, 0.0], [9.0, 0.0], [0.0, -9.0], [0.0, 9.0]];
+    let mut pedestrians = Vec::new();
+    for i in 0..17usize {
+        let a = ends[i % 4];
+        let b = ends[(i / 4 + 1 + i % 4) % 4];
+        let b = if a == b { ends[(i + 2) % 4] } else { b };
+        let off = 0.6 * ((i % 3) as f64 - 1.0);
+        let a = [
+            a[0] + if a[0] == 0.0 { off } else { 0.0 },
+            a[1] + if a[1] == 0.0 { off } else { 0.0 },
+        ];
+        let b = [
+            b[0] + if b[0] == 0.0 { -off } else { 0.0 },
+            b[1] + if b[1] == 0.0 { -off } else { 0.0 },
+        ];
+        pedestrians.push(PedestrianSpec {
+            route: vec![a, [0.0 + off * 0.5, 0.0 - off * 0.5], b],
+            mode: RouteMode::BackAndForth,
+            speed_mps: None,
+        });
+    }
+    SceneFile {
+        name: "junction (leg tracker stand-in for the training world)".into(),
+        description: String::new(),
+        bounds: [-l - 1.0, -l - 1.0, l + 1.0, l + 1.0],
+        walls,
+        obstacles: vec![],
+        pedestrians,
+        robot: RobotTaskSpec {
+            starts: vec![
+                [-8.5, 0.0, 0.0],
+                [8.5, 0.0, PI],
+                [0.0, -8.5, PI / 2.0],
+                [0.0, 8.5, -PI / 2.0],
+            ],
+            goals: ends.to_vec(),
+            min_start_goal_distance_m: 5.0,
+        },
+    }
+}
+
+/// Scene 2 as this program builds it when no scene file is given: an open 20 m x 20 m area,
+/// no obstacles, 31 people crossing it on straight routes in all directions.
+pub fn open31_scene() -> SceneFile {
+    let mut rng = ChaCha8Rng::seed_from_u64(31);
+    let mut pedestrians = Vec::new();
+    for _ in 0..31 {
+        let a = rng.random_range(-PI..PI);
+        let r = 9.0;
+        let p = [r * a.cos(), r * a.sin()];
+        let b = a + PI + rng.random_range(-0.8..0.8);
+        let q = [r * b.cos(), r * b.sin()];
+        pedestrians.push(PedestrianSpec {
+            route: vec![p, q],
+            mode: RouteMode::BackAndForth,
+            speed_mps: None,
+        });
+    }
+    SceneFile {
+        name: "open31 (leg tracker stand-in for test scene 2)".into(),
+        description: String::new(),
+        bounds: [-11.0, -11.0, 11.0, 11.0],
+        walls: vec![],
+        obstacles: vec![],
+        pedestrians,
+        robot: RobotTaskSpec {
+            starts: vec![[-9.0, 0.5, 0.0]],
+            goals: vec![[9.0, 0.5]],
+            min_start_goal_distance_m: 0.0,
+        },
+    }
+}
+
+fn boxed(c: DVec2, size: [f64; 2], yaw_rad: f64) -> ObstacleSpec {
+    ObstacleSpec {
+        box_: Some(BoxSpec {
+            center: [c.x, c.y],
+            size,
+            yaw_rad,
+        }),
+        polygon: None,
+    }
+}
+
+/// A random scene for training: a corridor or hall of random width with boxes, and people
+/// on random routes, some pausing long at their ends (people standing still).
+pub fn random_scene(rng: &mut ChaCha8Rng) -> SceneFile {
+    let half = rng.random_range(1.5..6.0);
+    let l = 12.0;
+    let mut walls = Vec::new();
+    if rng.random_bool(0.8) {
+        walls.push(wall(&[[-l, half], [l, half]]));
+        walls.push(wall(&[[-l, -half], [l, -half]]));
+    }
+    let mut obstacles = Vec::new();
+    let mut boxes: Vec<(DVec2, f64)> = Vec::new();
+    // Boxes (corners), small square posts (table legs, bollards) and round pillars: the
+    // clutter that leg detectors confuse with legs.
+    for _ in 0..rng.random_range(0..9) {
+        let c = DVec2::new(
+            rng.random_range(-8.0..8.0),
+            rng.random_range(-half + 0.5..half - 0.5),
+        );
+        if c.length() < 2.5 || boxes.iter().any(|(b, s)| b.distance(c) < s + 1.5) {
+            continue;
+        }
+        let (s, spec) = match rng.random_range(0..3) {
+            0 => {
+                let s = rng.random_range(0.3..1.2);
+                let size = [s, rng.random_range(0.3..1.2)];
+                (s, boxed(c, size, rng.random_range(0.0..PI)))
+            }
+            1 => {
+                let s = rng.random_range(0.05..0.25);
+                (s, boxed(c, [s, s], rng.random_range(0.0..PI)))
+            }
+            _ => {
+                let r = rng.random_range(0.25..0.5);
+                let poly = (0..12)
+                    .map(|k| {
+                        let a = k as f64 * PI / 6.0;
+                        [c.x + r * a.cos(), c.y + r * a.sin()]
+                    })
+                    .collect();
+                let spec = ObstacleSpec {
+                    box_: None,
+                    polygon: Some(poly),
+                };
+                (2.0 * r, spec)
+            }
+        };
+        boxes.push((c, s));
+        obstacles.push(spec);
+    }
+    let free = |p: DVec2| boxes.iter().all(|(c, s)| p.distance(*c) > s + 1.0);
+    let mut pedestrians = Vec::new();
+    for _ in 0..rng.random_range(3..20) {
+        let mut pick = || loop {
+            let p = DVec2::new(
+                rng.random_range(-10.0..10.0),
+                rng.random_range(-half + 0.6..half - 0.6),
+            );
+            if free(p) {
+                return [p.x, p.y];
+            }
+        };
+        let (a, b) = (pick(), pick());
+        // Routes crossing a box are rejected by the scene check; keep the straight ones clear.
+        let seg_ok = boxes.iter().all(|(c, s)| {
+            let (pa, pb) = (DVec2::from(a), DVec2::from(b));
+            let d = pb - pa;
+            let u = ((*c - pa).dot(d) / d.length_squared().max(1e-9)).clamp(0.0, 1.0);
+            (pa + d * u).distance(*c) > s + 0.9
+        });
+        if !seg_ok || DVec2::from(a).distance(DVec2::from(b)) < 2.0 {
+            continue;
+        }
+        pedestrians.push(PedestrianSpec {
+            route: vec![a, b],
+            mode: RouteMode::BackAndForth,
+            speed_mps: None,
+        });
+    }
+    SceneFile {
+        name: "random training scene".into(),
+        description: String::new(),
+        bounds: [-l - 1.0, -half - 1.0, l + 1.0, half + 1.0],
+        walls,
+        obstacles,
+        pedestrians,
+        robot: RobotTaskSpec {
+            starts: vec![[-9.0, 0.0, 0.0]],
+            goals: vec![[9.0, 0.0]],
+            min_start_goal_distance_m: 0.0,
+        },
+    }
+}
+
+/// Loads a scene file, or builds the named stand-in.
+pub fn load_scene(name: &str) -> anyhow::Result<World> {
+    let spec = match name {
+        "junction" => junction_scene(),
+        "open31" => open31_scene(),
+        path => return Ok(World::load(Path::new(path))?),
+    };
+    Ok(World::from_spec(&spec, Path::new(name))?)
+}
+
+/// The simulated robot's footprint (the default of the simulator's robot model).
+pub fn footprint() -> Footprint {
+    swan_sim::robot::RobotParams::default().footprint
+}
+
+/// A running simulation: crowd, lidars, and a robot shuttling between a start and a goal.
+pub struct SimRun {
+    pub world: World,
+    pub crowd_params: CrowdParams,
+    pub crowd: CrowdState,
+    pub lidars: Vec<Lidar>,
+    pub robot: Pose2,
+    pub speed_mps: f64,
+    start: DVec2,
+    goal: DVec2,
+    footprint: Footprint,
+    pub rng: ChaCha8Rng,
+    pub t_s: f64,
+    /// Physics tick, seconds.
+    pub dt_s: f64,
+    /// Offset of each lidar's scan phase, seconds (the lidars are not synchronised).
+    pub phase_s: Vec<f64>,
+    next_scan_s: Vec<f64>,
+}
+
+impl SimRun {
+    pub fn new(
+        world: World,
+        crowd_params: CrowdParams,
+        lidars: Vec<LidarParams>,
+        speed_mps: f64,
+        seed: u64,
+    ) -> Self {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let start_pose = world.starts[rng.random_range(0..world.starts.len())];
+        let far: Vec<DVec2> = world
+            .goals
+            .iter()
+            .copied()
+            .filter(|g| {
+                g.distance(start_pose.position()) >= world.min_start_goal_distance_m.max(1.0)
+            })
+            .collect();
+        let goal = if far.is_empty() {
+            start_pose.position() + start_pose.heading() * 5.0
+        } else {
+            far[rng.random_range(0..far.len())]
+        };
+        let d = goal - start_pose.position();
+        let robot = Pose2::new(start_pose.x_m, start_pose.y_m, d.y.atan2(d.x));
+        let crowd = CrowdState::spawn(&crowd_params, &world, seed, &[robot.position()]);
+        let n = lidars.len();
+        let phase_s: Vec<f64> = (0..n).map(|i| 0.037 * i as f64).collect();
+        Self {
+            world,
+            crowd_params,
+            crowd,
+            lidars: lidars.into_iter().map(Lidar::new).collect(),
+            robot,
+            speed_mps,
+            start: start_pose.position(),
+            goal,
+            footprint: footprint(),
+            rng,
+            t_s: 0.0,
+            dt_s: 0.02,
+            next_scan_s: phase_s.clone(),
+            phase_s,
+        }
+    }
+
+    /// Advances one physics tick; returns the scans taken during it.
+    pub fn step(&mut self) -> Vec<LabelledScan> {
+        let dt = self.dt_s;
+        crowd::update(
+            &self.crowd_params,
+            &self.world,
+            &mut self.crowd,
+            Some(RobotObstacle {
+                footprint: &self.footprint,
+                pose: self.robot,
+            }),
+            dt,
+        );
+        // Drive straight to the goal, then back: odometry is exact here, so tracking errors
+        // are the tracker's own.
+        let to_goal = self.goal - self.robot.position();
+        if to_goal.length() < 0.3 {
+            std::mem::swap(&mut self.start, &mut self.goal);
+        } else {
+            let dir = to_goal / to_goal.length();
+            let p = self.robot.position() + dir * self.speed_mps * dt;
+            self.robot = Pose2::new(p.x, p.y, dir.y.atan2(dir.x));
+        }
+        self.t_s += dt;
+        let mut out = Vec::new();
+        for (i, l) in self.lidars.iter().enumerate() {
+            if self.t_s + 1e-9 >= self.next_scan_s[i] {
+                self.next_scan_s[i] += 1.0 / l.params.rate_hz;
+                let stamp = Time::from_secs_f64(self.t_s);
+                out.push(l.scan(
+                    &self.world,
+                    &self.crowd.people,
+                    &self.robot,
+                    &mut self.rng,
+                    stamp,
+                ));
+            }
+        }
+        out
+    }
+}
