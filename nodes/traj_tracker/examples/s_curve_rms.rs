@@ -54,7 +54,7 @@ fn main() {
             &plant,
             &traj,
             start,
-            traj.duration_s() + 1.0,
+            traj.duration_s(),
             0.5,
             |_, _| Vec::new(),
         );
@@ -65,7 +65,7 @@ fn main() {
             .collect();
         println!(
             "{name}: time-indexed RMS {:.4} m (max {:.4}), path RMS {:.4} m (max {:.4}), \
-             mean QP iterations {:.1}, interventions {}, reanchors {}",
+             mean QP iterations {:.1}, braking cycles {}, reanchors {}",
             common::rms(&r.time_error_m),
             common::max_abs(&r.time_error_m),
             common::rms(&r.path_error_m),

@@ -9,7 +9,7 @@
 //!
 //! Warm start: clarabel's interior-point method has no primal-dual warm start, so each cycle
 //! reuses what it can. The sparsity pattern of `P` and `A` is fixed at construction, so the
-//! solver object (its KKT structure, AMD ordering and equilibration) is built once and only
+//! solver object (its KKT structure and AMD ordering) is built once and only
 //! its values are overwritten (`update_P/q/A/b`); and the previous solution, shifted by the
 //! elapsed time, is the linearisation point (a real-time-iteration style LTV).
 
@@ -267,6 +267,10 @@ impl Mpc {
             input_sparse_dropzeros: false,
             // Deterministic: no wall-clock limit inside the core; `max_iter` bounds the work.
             time_limit: f64::INFINITY,
+            // The QP is scaled by construction (SI units, weights of order 1..1e3). Without
+            // equilibration the solve takes 5 instead of 7 iterations here (about 30 % less
+            // time), and the reused solver does not carry the first problem's scaling.
+            equilibrate_enable: false,
             ..DefaultSettings::default()
         };
         Self {

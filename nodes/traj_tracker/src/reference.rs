@@ -4,7 +4,8 @@
 //! `omega = (v x a) / |v|^2`, `kappa = omega / v`. All three are singular at standstill, so
 //! below `low_speed_mps` the heading is taken from where the path goes next (the chord to
 //! `p(t + lookahead)`), or held from the previous sample when the path stays put, and the
-//! curvature is held. Past the trajectory's end the reference stops at the final point.
+//! curvature is held. Before the trajectory's start the reference waits at its first point,
+//! and past its end it stops at the final point.
 
 use crate::params::{DriveModel, TrajTrackerParams};
 use swan_common::{DVec2, PolyTrajectory, wrap_angle};
@@ -75,7 +76,8 @@ pub fn sample(
         let t = t0_s + k as f64 * dt_s;
         let st = traj.eval_rel(t);
         let past_end = t >= duration;
-        let speed = if past_end {
+        let before_start = t < 0.0;
+        let speed = if past_end || before_start {
             0.0
         } else {
             st.velocity_mps.length()
@@ -242,6 +244,30 @@ mod tests {
         assert_eq!(last.speed_mps, 0.0);
         assert!((last.position_m.x - 1.0).abs() < 1e-12);
         assert!(last.yaw_rad.abs() < 1e-12);
+    }
+
+    #[test]
+    fn before_the_start_the_reference_waits_at_the_first_point() {
+        let p = TrajTrackerParams::default();
+        let tr = traj(vec![PolyPiece {
+            duration_s: 1.0,
+            coeffs: [
+                [0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+                [0.0, 1.0, 0.0, 0.0, 0.0, 0.0],
+            ],
+        }]);
+        let mut out = Vec::new();
+        sample(&p, &tr, -0.2, 0.05, 6, 0.0, &mut out);
+        for r in &out[..4] {
+            assert_eq!(r.speed_mps, 0.0, "{r:?}");
+            assert_eq!(r.position_m, DVec2::ZERO);
+            // Already facing where the path goes.
+            assert!(
+                (r.yaw_rad - std::f64::consts::FRAC_PI_2).abs() < 1e-9,
+                "{r:?}"
+            );
+        }
+        assert!((out[5].speed_mps - 1.0).abs() < 1e-9);
     }
 
     #[test]

@@ -611,8 +611,10 @@ pub fn update(
         );
         let p = pose.position();
         let nominal = secs(now, active.traj.start_time) - active.delay_s;
-        let floor = active.ref_time_s.unwrap_or(0.0);
-        let mut t_ref = nominal.max(floor);
+        // The reference time never runs backwards within one trajectory; before its start it
+        // is negative (the reference waits at the first point).
+        let mut t_ref = active.ref_time_s.map_or(nominal, |prev| nominal.max(prev));
+        let floor = active.ref_time_s.unwrap_or(0.0).min(t_ref);
         let mut here = Vec::with_capacity(1);
         reference::sample(params, &active.traj, t_ref, 0.0, 1, pose.yaw_rad, &mut here);
         if let Some(r0) = here.first() {
@@ -661,7 +663,10 @@ pub fn update(
         let duration = active.traj.duration_s();
         if !active.arrived && t_ref >= duration {
             let end = state.reference[0];
-            let past = (p - end.position_m).dot(end.tangent()) >= 0.0;
+            // Past the end point along the final heading and close beside it counts too: a
+            // car-like base cannot back up onto a point it overshot.
+            let past = (p - end.position_m).dot(end.tangent()) >= 0.0
+                && end.tangent().perp_dot(d).abs() <= params.reference.reanchor_lag_m;
             if d.length() <= params.reference.goal_tolerance_m || past {
                 active.arrived = true;
             }
