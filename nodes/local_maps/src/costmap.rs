@@ -549,6 +549,35 @@ mod tests {
         assert_eq!(at(&m, 1.05, 0.05), UNKNOWN);
     }
 
+    /// Guards the kept-out hit cell of a ray whose end lies beyond the window's right edge:
+    /// its row-major index must not alias a cell of the next row (here the lidar's own cell).
+    #[test]
+    fn regression_hit_cell_outside_window_does_not_alias() {
+        let p = params();
+        let mut m = RollingCostmap::new(&p, "odom");
+        m.recentre(DVec2::ZERO);
+        // Window x in [-2, 2): the lidar at (-1.95, 0.15) is in cell (0, 21), the hit at
+        // (2.05, 0.05) in cell (40, 20), one past the edge; 20 * 40 + 40 = 21 * 40 + 0.
+        let target = DVec2::new(2.05, 0.05);
+        let lidar = DVec2::new(-1.95, 0.15);
+        let d = target - lidar;
+        let scan = Scan {
+            angle_min_rad: d.y.atan2(d.x),
+            ..one_beam(d.length() as f32, Time::ZERO)
+        };
+        let s = m.integrate(
+            &p,
+            &[ScanInput {
+                scan: &scan,
+                mount_in_base: Pose2::new(lidar.x, lidar.y, 0.0),
+                robot_pose: Pose2::IDENTITY,
+            }],
+            &[],
+        );
+        assert_eq!(s.marks_outside_window, 1);
+        assert_eq!(at(&m, -1.95, 0.15), FREE);
+    }
+
     #[test]
     fn full_ring_closes_a_room() {
         let p = params();
