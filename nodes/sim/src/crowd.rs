@@ -224,8 +224,8 @@ pub struct Pedestrian {
     pub forward: bool,
     /// Seconds left standing at a route end.
     pub pause_left_s: f64,
-    /// Facing direction (last walking direction), radians.
-    pub heading_rad: f64,
+    /// Facing direction (last walking direction), unit vector.
+    pub facing: DVec2,
     /// Gait phase, radians; one step per pi.
     pub gait_phase_rad: f64,
     pub leg_radius_m: [f64; 2],
@@ -236,6 +236,11 @@ pub struct Pedestrian {
 }
 
 impl Pedestrian {
+    /// Facing direction, radians.
+    pub fn heading_rad(&self) -> f64 {
+        self.facing.y.atan2(self.facing.x)
+    }
+
     pub fn to_person(&self) -> Person {
         Person {
             id: self.id,
@@ -311,7 +316,6 @@ impl CrowdState {
             let Some((p, k)) = placed else { continue };
             let target = if forward { k + 1 } else { k };
             let dir = (pts[target] - p).normalize_or_zero();
-            let heading = dir.y.atan2(dir.x);
             let mut ped = Pedestrian {
                 id: i as u64,
                 position_m: p,
@@ -322,7 +326,7 @@ impl CrowdState {
                 target,
                 forward,
                 pause_left_s: 0.0,
-                heading_rad: heading,
+                facing: if dir == DVec2::ZERO { DVec2::X } else { dir },
                 gait_phase_rad: rng.random::<f64>() * std::f64::consts::TAU,
                 leg_radius_m: legs,
                 legs_m: [p, p],
@@ -346,7 +350,7 @@ impl CrowdState {
 fn place_legs(params: &CrowdParams, p: &mut Pedestrian) {
     let speed = p.velocity_mps.length();
     let amp = 0.5 * step_length(params, speed) * params.leg_swing_fraction;
-    let fwd = DVec2::new(p.heading_rad.cos(), p.heading_rad.sin());
+    let fwd = p.facing;
     let left = fwd.perp();
     let swing = amp * p.gait_phase_rad.sin();
     p.legs_m = [
@@ -355,12 +359,40 @@ fn place_legs(params: &CrowdParams, p: &mut Pedestrian) {
     ];
 }
 
-fn fov_weight(params: &CrowdParams, walk_dir: DVec2, to_source: DVec2) -> f64 {
-    let d = to_source.normalize_or_zero();
-    if walk_dir == DVec2::ZERO || walk_dir.dot(d) >= params.fov_half_angle_rad.cos() {
+/// HM95's field-of-view weight for a source at `to_source` (`dist` = its length).
+fn fov_weight(
+    params: &CrowdParams,
+    cos_fov: f64,
+    walk_dir: DVec2,
+    to_source: DVec2,
+    dist: f64,
+) -> f64 {
+    if walk_dir == DVec2::ZERO || walk_dir.dot(to_source) >= cos_fov * dist {
         1.0
     } else {
         params.out_of_view_weight
+    }
+}
+
+/// The robot's pose as a rotation (cos, sin) and an origin, so each person costs no trig.
+#[derive(Clone, Copy)]
+struct Frame {
+    origin: DVec2,
+    rot: DVec2,
+}
+
+impl Frame {
+    fn new(pose: &Pose2) -> Self {
+        Self {
+            origin: pose.position(),
+            rot: DVec2::from_angle(pose.yaw_rad),
+        }
+    }
+    fn localise(&self, p: DVec2) -> DVec2 {
+        DVec2::new(self.rot.x, -self.rot.y).rotate(p - self.origin)
+    }
+    fn rotate(&self, v: DVec2) -> DVec2 {
+        self.rot.rotate(v)
     }
 }
 
@@ -375,6 +407,8 @@ pub fn update(
     let n = state.people.len();
     let cutoff = params.interaction_cutoff_m;
     let mut accel = Vec::with_capacity(n);
+    let cos_fov = params.fov_half_angle_rad.cos();
+    let robot_frame = robot.map(|rb| (rb, Frame::new(&rb.pose)));
     for a in 0..n {
         let pa = &state.people[a];
         let route = &world.routes[pa.route];
@@ -410,25 +444,27 @@ pub fn update(
             };
             let mag = params.person_potential_m2ps2 / params.person_range_m
                 * (-bb / params.person_range_m).exp();
-            f += grad * mag * fov_weight(params, walk_dir, -r);
+            f += grad * mag * fov_weight(params, cos_fov, walk_dir, -r, lr);
         }
-        for s in &world.segments {
+        let wall_reach = cutoff.min(10.0 * params.wall_range_m);
+        let reach = DVec2::splat(wall_reach);
+        for s in world.segments_near(pa.position_m - reach, pa.position_m + reach) {
             let c = s.closest_point(pa.position_m);
             let d = pa.position_m - c;
             let dl = d.length();
-            if dl > cutoff.min(10.0 * params.wall_range_m) || dl < 1e-12 {
+            if dl > wall_reach || dl < 1e-12 {
                 continue;
             }
             let mag = params.wall_potential_m2ps2 / params.wall_range_m
                 * (-dl / params.wall_range_m).exp();
             f += d / dl * mag;
         }
-        if let Some(rb) = robot {
-            let local = rb.pose.inverse_transform_point(pa.position_m);
+        if let Some((rb, frame)) = robot_frame {
+            let local = frame.localise(pa.position_m);
             let sd = rb.footprint.signed_distance(local) - pa.radius_m;
             if sd < cutoff {
                 let away = away_from_footprint(rb.footprint, local);
-                let world_away = Pose2::new(0.0, 0.0, rb.pose.yaw_rad).transform_point(away);
+                let world_away = frame.rotate(away);
                 let mag = params.robot_strength_mps2 * (-sd.max(0.0) / params.robot_range_m).exp();
                 let t = world_away.perp();
                 // Slide towards the goal's side; head-on (goal straight behind the robot) pass
@@ -437,11 +473,11 @@ pub fn update(
                 let side = if towards_goal.abs() > 0.3 {
                     towards_goal.signum()
                 } else {
-                    let off = t.dot(pa.position_m - rb.pose.transform_point(rb.footprint.centre()));
+                    let off = frame.rotate(local - rb.footprint.centre()).dot(t);
                     if off < 0.0 { -1.0 } else { 1.0 }
                 };
                 let dir = world_away + t * (side * params.robot_evasion_factor);
-                f += dir * mag * fov_weight(params, walk_dir, -world_away);
+                f += dir * mag * fov_weight(params, cos_fov, walk_dir, -world_away, 1.0);
             }
         }
         if params.fluctuation_mps2 > 0.0 {
@@ -465,8 +501,7 @@ pub fn update(
         let old = p.position_m;
         let new = old + v * dt_s;
         // Never step through a wall: a move that crosses an edge is cancelled.
-        let mv = Segment::new(old, new);
-        if world.segments.iter().any(|s| s.intersects(&mv)) {
+        if world.crosses_static(old, new) {
             p.velocity_mps = DVec2::ZERO;
             state.wall_corrections += 1;
         } else {
@@ -476,19 +511,15 @@ pub fn update(
     }
 
     separate_people(world, state);
-    if let Some(rb) = robot {
+    if let Some((rb, frame)) = robot_frame {
         for p in &mut state.people {
-            let local = rb.pose.inverse_transform_point(p.position_m);
+            let local = frame.localise(p.position_m);
             let sd = rb.footprint.signed_distance(local) - p.radius_m;
             if sd < 0.0 {
                 let away = away_from_footprint(rb.footprint, local);
-                let push = Pose2::new(0.0, 0.0, rb.pose.yaw_rad).transform_point(away) * -sd;
+                let push = frame.rotate(away) * -sd;
                 let target = p.position_m + push;
-                if !world
-                    .segments
-                    .iter()
-                    .any(|s| s.intersects(&Segment::new(p.position_m, target)))
-                {
+                if !world.crosses_static(p.position_m, target) {
                     p.position_m = target;
                 }
             }
@@ -504,7 +535,7 @@ pub fn update(
         advance_route(params, world, p, &mut state.rng, dt_s);
         let speed = p.velocity_mps.length();
         if speed > 0.1 {
-            p.heading_rad = p.velocity_mps.y.atan2(p.velocity_mps.x);
+            p.facing = p.velocity_mps / speed;
         }
         let sl = step_length(params, speed);
         if sl > 1e-6 {
@@ -552,14 +583,10 @@ fn separate_people(world: &World, state: &mut CrowdState) {
             let push = dir * (0.5 * (min - dl));
             let (pa, pb) = (state.people[a].position_m, state.people[b].position_m);
             // A push may not carry a body through a thin wall; the next step's forces sort it out.
-            let crosses = |from: DVec2, to: DVec2| {
-                let m = Segment::new(from, to);
-                world.segments.iter().any(|s| s.intersects(&m))
-            };
-            if !crosses(pa, pa + push) {
+            if !world.crosses_static(pa, pa + push) {
                 state.people[a].position_m = pa + push;
             }
-            if !crosses(pb, pb - push) {
+            if !world.crosses_static(pb, pb - push) {
                 state.people[b].position_m = pb - push;
             }
         }
@@ -569,7 +596,8 @@ fn separate_people(world: &World, state: &mut CrowdState) {
 /// Pushes the body out of any edge it penetrates (without crossing another edge); true if moved.
 fn keep_out_of_walls(world: &World, p: &mut Pedestrian) -> bool {
     let mut moved = false;
-    for s in &world.segments {
+    let r = DVec2::splat(p.radius_m);
+    for s in world.segments_near(p.position_m - r, p.position_m + r) {
         let c = s.closest_point(p.position_m);
         let d = p.position_m - c;
         let dl = d.length();
@@ -578,10 +606,10 @@ fn keep_out_of_walls(world: &World, p: &mut Pedestrian) -> bool {
         }
         let n = d / dl;
         let target = c + n * p.radius_m;
+        let mv = Segment::new(p.position_m, target);
         if world
-            .segments
-            .iter()
-            .any(|o| o != s && o.intersects(&Segment::new(p.position_m, target)))
+            .segments_near(p.position_m.min(target), p.position_m.max(target))
+            .any(|o| o != s && o.intersects(&mv))
         {
             continue;
         }
@@ -767,7 +795,7 @@ robot:
         for _ in 0..200 {
             update(&p, &w, &mut s, None, 0.02);
             let q = &s.people[0];
-            let fwd = DVec2::new(q.heading_rad.cos(), q.heading_rad.sin());
+            let fwd = q.facing;
             max_sep = max_sep.max((q.legs_m[0] - q.legs_m[1]).dot(fwd).abs());
         }
         // Step ~0.63 * sqrt(1.3) = 0.72 m; excursion 0.6 * 0.36 m on each side.

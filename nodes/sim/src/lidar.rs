@@ -205,12 +205,15 @@ impl Lidar {
         labels.resize(n, BeamLabel::NoReturn);
         let rmax = self.params.range_max_m;
         let origin = sensor.position();
+        // One rotation for every point of the scan instead of a sin/cos per point.
+        let inv_rot = DVec2::new(sensor.yaw_rad.cos(), -sensor.yaw_rad.sin());
+        let to_sensor = |p: DVec2| inv_rot.rotate(p - origin);
         for (seg, id) in world.segments.iter().zip(&world.segment_owner) {
             if seg.distance(origin) > rmax {
                 continue;
             }
-            let p = sensor.inverse_transform_point(seg.a);
-            let q = sensor.inverse_transform_point(seg.b);
+            let p = to_sensor(seg.a);
+            let q = to_sensor(seg.b);
             let e = q - p;
             let pe = p.perp_dot(e);
             if pe.abs() < 1e-12 {
@@ -242,7 +245,7 @@ impl Lidar {
             }
             for (leg, (&c_world, &r)) in person.legs_m.iter().zip(&person.leg_radius_m).enumerate()
             {
-                let c = sensor.inverse_transform_point(c_world);
+                let c = to_sensor(c_world);
                 let dist2 = c.length_squared();
                 if dist2 <= r * r {
                     continue;

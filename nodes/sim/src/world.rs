@@ -463,6 +463,25 @@ impl World {
         Ok(())
     }
 
+    /// Static segments whose bounding boxes overlap the box `[lo, hi]` (a cheap cull before
+    /// exact tests).
+    pub fn segments_near(&self, lo: DVec2, hi: DVec2) -> impl Iterator<Item = &Segment> {
+        self.segments.iter().filter(move |s| {
+            let (a, b) = (s.a, s.b);
+            a.x.max(b.x) >= lo.x
+                && a.x.min(b.x) <= hi.x
+                && a.y.max(b.y) >= lo.y
+                && a.y.min(b.y) <= hi.y
+        })
+    }
+
+    /// Whether the straight move from `from` to `to` touches any static segment.
+    pub fn crosses_static(&self, from: DVec2, to: DVec2) -> bool {
+        let m = Segment::new(from, to);
+        self.segments_near(from.min(to), from.max(to))
+            .any(|s| s.intersects(&m))
+    }
+
     /// Index of an obstacle whose interior holds `p`.
     pub fn obstacle_containing(&self, p: DVec2) -> Option<usize> {
         self.obstacles.iter().position(|o| point_in_polygon(p, o))
