@@ -616,7 +616,10 @@ mod tests {
     }
 
     fn check_gradient(mask: TermMask, weights: PlannerWeights, seed: f64, expect_active: bool) {
-        let s = scene(seed);
+        check_gradient_in(scene(seed), mask, weights, expect_active);
+    }
+
+    fn check_gradient_in(s: Scene, mask: TermMask, weights: PlannerWeights, expect_active: bool) {
         let mut pb = Problem::new(
             &s.params,
             &weights,
@@ -739,6 +742,17 @@ mod tests {
         fn gradient_whole_objective_random(seed in -2.0..2.0f64) {
             check_gradient(TermMask::ALL, PlannerWeights::default(), seed, true);
         }
+    }
+
+    /// Starting from the minimal start speed and ending at rest (where the heading freezes
+    /// below `heading_speed_eps_mps`), the whole gradient still matches.
+    #[test]
+    fn gradient_whole_objective_from_and_to_rest() {
+        let mut s = scene(0.4);
+        s.head.velocity_mps = DVec2::new(s.params.min_start_speed_mps, 0.0);
+        s.head.acceleration_mps2 = DVec2::ZERO;
+        s.tail.velocity_mps = DVec2::ZERO;
+        check_gradient_in(s, TermMask::ALL, PlannerWeights::default(), true);
     }
 
     #[test]

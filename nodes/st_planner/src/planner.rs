@@ -631,9 +631,10 @@ impl Planner {
         } else {
             trigger(ReplanReason::Initial);
         }
+        // A clock that jumped back (bag replay restarting, sim reset) also counts as due.
         if let Some(last) = state.last_replan
             && params.replan.period_s > 0.0
-            && now - last >= params.replan.period_s
+            && (now - last >= params.replan.period_s || now < last)
         {
             trigger(ReplanReason::Periodic);
         }

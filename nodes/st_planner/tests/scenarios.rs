@@ -576,3 +576,41 @@ fn balanced_weights_cruise_near_thresholds() {
         "w_feasibility = 2: {v_slow}, {a_slow}"
     );
 }
+
+/// A distance field that answers NaN everywhere (a corrupt map).
+struct NanField;
+impl DistanceField for NanField {
+    fn distance_and_gradient(&self, _p: DVec2) -> (f64, DVec2) {
+        (f64::NAN, DVec2::new(f64::NAN, f64::NAN))
+    }
+}
+
+#[test]
+fn corrupt_field_and_clock_jumps_do_not_panic() {
+    let params = StPlannerParams::default();
+    let world = World::new(ShapeField::open(), vec![person(1, 4.0, 1.0, 0.0, -0.3)]);
+    let goal = Goal::stop_at(DVec2::new(6.0, 0.0));
+    let robot = robot_at(0.0, 0.0, 0.0, 0.6);
+    let mut state = PlannerState::default();
+    let mut input = world.input(Time::from_secs_f64(5.0), robot, Some(goal));
+    input.field = &NanField;
+    let out = Planner::update(&params, &mut state, input);
+    // Nothing can be shown collision-free against a NaN map: brake.
+    assert_eq!(out.status.source, PlanSource::Braking, "{:?}", out.status);
+    out.trajectory.expect("braking").validate().expect("finite");
+
+    // A sane map again, then the clock jumps back by 5 s: replanned, finite.
+    let out = Planner::update(
+        &params,
+        &mut state,
+        world.input(Time::from_secs_f64(5.1), robot, None),
+    );
+    assert!(out.status.success, "{:?}", out.status);
+    let out = Planner::update(
+        &params,
+        &mut state,
+        world.input(Time::from_secs_f64(0.1), robot, None),
+    );
+    assert!(out.status.replan_reason.is_some(), "{:?}", out.status);
+    out.trajectory.expect("plan").validate().expect("finite");
+}
