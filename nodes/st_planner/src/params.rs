@@ -197,12 +197,13 @@ impl Default for ReplanParams {
 impl Default for StPlannerParams {
     fn default() -> Self {
         Self {
+            // The delivery robot the simulator models (swan-sim's robot defaults).
             footprint: Footprint {
                 front_m: 0.85,
-                rear_m: 0.25,
-                width_m: 0.6,
+                rear_m: 0.2,
+                width_m: 0.7,
             },
-            wheelbase_m: 0.6,
+            wheelbase_m: 0.65,
             max_steer_rad: 0.6,
             v_th_mps: 1.0,
             a_th_mps2: 1.0,
