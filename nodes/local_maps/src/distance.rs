@@ -258,22 +258,26 @@ fn squared_edt(w: usize, h: usize, feature: &[bool], target: bool, s: &mut Scrat
 fn lower_envelope(f: &[f64], d: &mut [f64], v: &mut Vec<usize>, z: &mut Vec<f64>) {
     v.clear();
     z.clear();
+    // `v` holds the envelope's parabolas (their apex column), `z[k]` where parabola k starts.
     for (q, &fq) in f.iter().enumerate() {
         if !fq.is_finite() {
             continue;
         }
         let qf = q as f64;
-        // Pop parabolas that the new one hides entirely. Only finite samples are stored, so
-        // the intersection never computes inf - inf.
+        let hq = fq + qf * qf;
+        // Pop parabolas that the new one hides entirely. The test `s <= z[k]` is made as
+        // `num <= z[k] * den` (den > 0), so only the surviving intersection needs a division.
+        // Only finite samples are stored, so nothing computes inf - inf.
         let mut s = f64::NEG_INFINITY;
-        while let Some(&top) = v.last() {
+        while let (Some(&top), Some(&zk)) = (v.last(), z.last()) {
             let tf = top as f64;
-            s = ((fq + qf * qf) - (f[top] + tf * tf)) / (2.0 * qf - 2.0 * tf);
-            if z.last().is_some_and(|&zk| s <= zk) {
+            let num = hq - (f[top] + tf * tf);
+            let den = 2.0 * (qf - tf);
+            if num <= zk * den {
                 v.pop();
                 z.pop();
-                s = f64::NEG_INFINITY;
             } else {
+                s = num / den;
                 break;
             }
         }
