@@ -86,10 +86,7 @@ fn bench(c: &mut Criterion) {
     // One update first, so that the parts see a real map even when run alone (a filter).
     update(&params, &mut state, &input).expect("finite pose");
     let costmap = state.costmap().clone();
-    assert!(
-        costmap.data.iter().any(|&c| c == 100),
-        "the room must be in the map"
-    );
+    assert!(costmap.data.contains(&100), "the room must be in the map");
     let mut field = SignedDistanceField::compute(&costmap, 65, 10.0);
     cpu_bench(c, "signed_distance_field_120x120_cpu_time", || {
         field.recompute(black_box(&costmap), 65, 10.0)
