@@ -1,7 +1,10 @@
 //! One MPC solve (goal: median under 1 ms on one core), and one whole tracker cycle.
+//! Each is timed twice: wall clock, and this thread's on-CPU time (`*_cpu_time`), which on a
+//! machine shared with other jobs leaves out the time spent descheduled.
 //!
 //! `cargo bench -p swan-traj-tracker --bench mpc_solve`
 
+use cpu_time::ThreadTime;
 use criterion::{Criterion, criterion_group, criterion_main};
 use std::hint::black_box;
 use swan_common::{DVec2, PolyTrajectory, Pose2, Time};
@@ -47,31 +50,43 @@ fn problem(
     (traj, x0, refs, lin_x, lin_u)
 }
 
+/// Registers `f` twice: timed by the wall clock and by this thread's CPU time.
+fn wall_and_cpu(c: &mut Criterion, name: &str, mut f: impl FnMut()) {
+    c.bench_function(name, |b| b.iter(&mut f));
+    c.bench_function(&format!("{name}_cpu_time"), |b| {
+        b.iter_custom(|iters| {
+            let t0 = ThreadTime::now();
+            for _ in 0..iters {
+                f();
+            }
+            t0.elapsed()
+        })
+    });
+}
+
 fn bench(c: &mut Criterion) {
     let params = TrajTrackerParams::default();
     let (traj, x0, refs, lin_x, lin_u) = problem(&params);
 
+    // As in operation: the solver object is kept and its data updated in place.
     let mut mpc = Mpc::new(&params);
-    c.bench_function("mpc_solve (N=20, structure reused)", |b| {
-        b.iter(|| {
-            let sol = mpc
-                .solve(&params, black_box(&x0), &refs, &lin_x, &lin_u)
-                .expect("solves");
-            black_box(sol.inputs[0])
-        })
+    wall_and_cpu(c, "mpc_solve_n20", || {
+        let sol = mpc
+            .solve(&params, black_box(&x0), &refs, &lin_x, &lin_u)
+            .expect("solves");
+        black_box(sol.inputs[0]);
     });
-    c.bench_function("mpc_solve (N=20, solver rebuilt)", |b| {
-        b.iter(|| {
-            let mut fresh = Mpc::new(&params);
-            let sol = fresh
-                .solve(&params, black_box(&x0), &refs, &lin_x, &lin_u)
-                .expect("solves");
-            black_box(sol.inputs[0])
-        })
+    // What the reuse saves: a new solver (allocation, symbolic factorisation) every solve.
+    wall_and_cpu(c, "mpc_solve_n20_rebuilt", || {
+        let mut fresh = Mpc::new(&params);
+        let sol = fresh
+            .solve(&params, black_box(&x0), &refs, &lin_x, &lin_u)
+            .expect("solves");
+        black_box(sol.inputs[0]);
     });
 
     // A whole cycle: inputs, reference, MPC and the obstacle zone over two lidars' worth of
-    // points (720, a ring 3 m out: none in the zone, all of them checked).
+    // points (720, a ring 3 m out: none in the zone, all of them checked), on the S-curve.
     let points: Vec<DVec2> = (0..720)
         .map(|i| {
             let a = i as f64 * std::f64::consts::TAU / 720.0;
@@ -82,45 +97,43 @@ fn bench(c: &mut Criterion) {
     let mut t = 3.0;
     let mut cycle: u64 = 0;
     let dt = params.period_s();
-    c.bench_function("tracker update (MPC + 720 obstacle points)", |b| {
-        b.iter(|| {
-            let now = Time::from_secs_f64(t);
-            let send = cycle.is_multiple_of(25);
-            cycle += 1;
-            let ref_now = traj.eval(now);
-            let v = ref_now.velocity_mps;
-            let obs = ObstaclePoints {
-                stamp: now,
-                points_m: points.clone(),
-            };
-            let out = update(
-                &params,
-                &mut state,
-                TrackerInput {
-                    now,
-                    odom: Some(Odometry {
-                        stamp: now,
-                        pose: Pose2::new(
-                            ref_now.position_m.x,
-                            ref_now.position_m.y,
-                            v.y.atan2(v.x),
-                        ),
-                        speed_mps: v.length(),
-                        yaw_rate_radps: 0.0,
-                    }),
-                    // Resent every 0.5 s, as the planner replans: never stale.
-                    trajectory: send.then(|| traj.clone()),
-                    obstacles: Some(&obs),
-                },
-            );
-            t += dt;
-            if t > 15.0 {
-                t = 3.0;
-                cycle = 0;
-                state = TrackerState::new();
-            }
-            black_box(out.cmd_vel)
-        })
+    wall_and_cpu(c, "tracker_update_720_points", || {
+        let now = Time::from_secs_f64(t);
+        // Resent every 0.5 s, as the planner replans: never stale.
+        let send = cycle.is_multiple_of(25);
+        cycle += 1;
+        let ref_now = traj.eval(now);
+        let v = ref_now.velocity_mps;
+        let obs = ObstaclePoints {
+            stamp: now,
+            points_m: points.clone(),
+        };
+        let out = update(
+            &params,
+            &mut state,
+            TrackerInput {
+                now,
+                odom: Some(Odometry {
+                    stamp: now,
+                    pose: Pose2::new(ref_now.position_m.x, ref_now.position_m.y, v.y.atan2(v.x)),
+                    speed_mps: v.length(),
+                    yaw_rate_radps: 0.0,
+                }),
+                trajectory: send.then(|| traj.clone()),
+                obstacles: Some(&obs),
+            },
+        );
+        assert!(
+            out.debug.solve.is_some(),
+            "the benchmark must measure tracking cycles"
+        );
+        t += dt;
+        if t > 15.0 {
+            t = 3.0;
+            cycle = 0;
+            state = TrackerState::new();
+        }
+        black_box(out.cmd_vel);
     });
 }
 

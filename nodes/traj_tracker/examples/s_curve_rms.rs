@@ -75,4 +75,28 @@ fn main() {
             r.counters.reanchors,
         );
     }
+    // The S-curve again, with the simulator's odometry noise (errors in the odom frame).
+    if let Some(traj) = scenarios::s_curve(Pose2::IDENTITY, 1.0, 0.4, 8.0, 2.0, 1.0) {
+        let odom = swan_sim::robot::OdomParams {
+            speed_noise_frac: 0.02,
+            yaw_rate_noise_radps: 0.02,
+            speed_bias_frac: 0.01,
+            yaw_rate_bias_radps: 0.005,
+        };
+        let r = common::run_with_odometry(
+            &params,
+            &plant,
+            &traj,
+            moving,
+            traj.duration_s(),
+            0.5,
+            &odom,
+            |_, _| Vec::new(),
+        );
+        println!(
+            "s-curve 1 m/s, noisy odometry (2 %, 0.02 rad/s): time-indexed RMS {:.4} m (max {:.4})",
+            common::rms(&r.time_error_m),
+            common::max_abs(&r.time_error_m),
+        );
+    }
 }

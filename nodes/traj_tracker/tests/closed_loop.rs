@@ -88,6 +88,34 @@ fn s_curve_at_1mps_tracks_within_5cm_rms() {
 }
 
 #[test]
+fn s_curve_with_noisy_odometry_stays_smooth_and_close() {
+    // 2 % speed noise and 0.02 rad/s gyro noise per 50 Hz sample, plus small biases: the
+    // tracker follows the trajectory in the (drifting) odom frame without chattering.
+    let params = TrajTrackerParams::default();
+    let traj = scenarios::s_curve(Pose2::IDENTITY, 1.0, 0.4, 8.0, 2.0, 1.0).expect("trajectory");
+    let odom = swan_sim::robot::OdomParams {
+        speed_noise_frac: 0.02,
+        yaw_rate_noise_radps: 0.02,
+        speed_bias_frac: 0.01,
+        yaw_rate_bias_radps: 0.005,
+    };
+    let r = common::run_with_odometry(
+        &params,
+        &plant_for(&params),
+        &traj,
+        moving(1.0),
+        traj.duration_s(),
+        0.5,
+        &odom,
+        |_, _| Vec::new(),
+    );
+    let e = during(&r.time_error_m, &params, traj.duration_s());
+    assert!(rms(&e) < 0.05, "noisy-odometry RMS {}", rms(&e));
+    assert_eq!(r.counters.braking_cycles, 0);
+    assert_rate_limited(&params, &r);
+}
+
+#[test]
 fn straight_from_rest_arrives_and_stops() {
     let params = TrajTrackerParams::default();
     let traj = scenarios::straight(Pose2::new(1.0, -2.0, 0.7), 1.0, 2.0, 8.0).expect("trajectory");

@@ -3,7 +3,7 @@
 #![allow(dead_code)]
 
 use swan_common::{DVec2, PolyTrajectory, Time};
-use swan_sim::robot::{self, Command, RobotParams, RobotState, Twist};
+use swan_sim::robot::{self, Command, OdomParams, RobotParams, RobotState, Twist};
 use swan_traj_tracker::tracker::{
     self, ObstaclePoints, Odometry, TrackerInput, TrackerOutput, TrackerState,
 };
@@ -55,8 +55,35 @@ pub fn run(
     start: RobotState,
     duration_s: f64,
     resend_s: f64,
+    obstacles: impl FnMut(f64, &RobotState) -> Vec<DVec2>,
+) -> Run {
+    run_with_odometry(
+        params,
+        plant,
+        traj,
+        start,
+        duration_s,
+        resend_s,
+        &OdomParams::default(),
+        obstacles,
+    )
+}
+
+/// As [`run`], with odometry from the simulator's noise model (seeded, deterministic). The
+/// tracker sees the odometry pose (the `odom` frame starts at the robot's start pose), and
+/// errors are measured in that frame, where the trajectory lives.
+#[allow(clippy::too_many_arguments)]
+pub fn run_with_odometry(
+    params: &TrajTrackerParams,
+    plant: &RobotParams,
+    traj: &PolyTrajectory,
+    start: RobotState,
+    duration_s: f64,
+    resend_s: f64,
+    odom_params: &OdomParams,
     mut obstacles: impl FnMut(f64, &RobotState) -> Vec<DVec2>,
 ) -> Run {
+    let mut odometry = robot::Odometry::new(7);
     let dt = params.period_s();
     let steps = (duration_s / dt).round() as usize;
     let mut st = TrackerState::new();
@@ -75,19 +102,29 @@ pub fn run(
             stamp: now,
             points_m: obstacles(t, &robot),
         };
+        let reading = *odometry.reading();
+        let odom_pose = start.pose.compose(&reading.pose);
         let input = TrackerInput {
             now,
             odom: Some(Odometry {
                 stamp: now,
-                pose: robot.pose,
-                speed_mps: robot.speed_mps,
-                yaw_rate_radps: robot.yaw_rate_radps,
+                pose: odom_pose,
+                speed_mps: if i == 0 {
+                    robot.speed_mps
+                } else {
+                    reading.speed_mps
+                },
+                yaw_rate_radps: if i == 0 {
+                    robot.yaw_rate_radps
+                } else {
+                    reading.yaw_rate_radps
+                },
             }),
             trajectory: send.then(|| traj.clone()),
             obstacles: Some(&obs),
         };
         let o = tracker::update(params, &mut st, input);
-        let p = robot.pose.position();
+        let p = odom_pose.position();
         out.time_error_m
             .push((traj.eval(now).position_m - p).length());
         // Follow the foot point along the path from where it was last cycle (the robot may
@@ -101,6 +138,7 @@ pub fn run(
         tc_prev = tc;
         out.path_error_m
             .push((traj.eval_rel(tc).position_m - p).length());
+        let before = robot;
         match o.raw {
             tracker::RawCommand::CarLike {
                 speed_mps,
@@ -133,6 +171,7 @@ pub fn run(
                 .expect("valid step");
             }
         }
+        odometry.update(odom_params, &before, &robot, dt);
         out.outputs.push(o);
         out.states.push(robot);
     }
