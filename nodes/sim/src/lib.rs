@@ -7,10 +7,12 @@
 //! - [`lidar`]: 2D lidars that see walls, obstacles and legs.
 //! - [`sim`]: everything on one fixed tick: [`sim::Sim::step`] returns the scans, odometry
 //!   and events that became due, and keeps the episode's metrics.
+//! - [`render`]: PNG / SVG pictures of scenes and episodes.
 
 pub mod crowd;
 pub mod geom;
 pub mod lidar;
+pub mod render;
 pub mod robot;
 pub mod scenes;
 pub mod sim;
