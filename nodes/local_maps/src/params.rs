@@ -40,6 +40,10 @@ pub struct CostmapParams {
     pub person_exclusion_radius_m: f64,
     /// Cost at or above which a cell is an obstacle for the distance field (0..100).
     pub occupied_threshold: i8,
+    /// The layer is cleared when an update's stamp is this much older than the newest seen
+    /// (bag loop, simulator reset); smaller steps back (two unsynchronised lidars) are
+    /// accepted, seconds.
+    pub time_jump_reset_s: f64,
 }
 
 /// The signed distance field the planner reads.
@@ -99,6 +103,7 @@ impl Default for CostmapParams {
             persistence_s: 5.0,
             person_exclusion_radius_m: 0.35,
             occupied_threshold: 65,
+            time_jump_reset_s: 1.0,
         }
     }
 }
@@ -169,6 +174,7 @@ impl CostmapParams {
             0.0,
             2.0,
         )?;
+        check_range(&k("time_jump_reset_s"), self.time_jump_reset_s, 0.0, 3600.0)?;
         check_range_int(
             &k("occupied_threshold"),
             self.occupied_threshold.into(),

@@ -26,7 +26,8 @@ pub struct LocalMapsInput<'a> {
 /// Why the state was cleared before this update.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum ResetReason {
-    /// The stamp went backwards (bag restarted, simulator reset).
+    /// The stamp went back by more than `costmap.time_jump_reset_s` (bag restarted,
+    /// simulator reset).
     TimeWentBack { last: Time, now: Time },
     /// The window size, resolution or frame in the params changed.
     ParamsChanged,
@@ -185,15 +186,18 @@ pub fn update<'s>(
         state.costmap.set_prior(prior);
         report.reset = Some(ResetReason::ParamsChanged);
     } else if let Some(last) = state.last_stamp
-        && input.stamp < last
+        && last.nanos.saturating_sub(input.stamp.nanos)
+            > Time::from_secs_f64(params.costmap.time_jump_reset_s).nanos
     {
         state.costmap.reset();
+        state.last_stamp = None;
         report.reset = Some(ResetReason::TimeWentBack {
             last,
             now: input.stamp,
         });
     }
-    state.last_stamp = Some(input.stamp);
+    // The newest stamp seen: a scan a little older than the last one must not count as a jump.
+    state.last_stamp = Some(state.last_stamp.map_or(input.stamp, |l| l.max(input.stamp)));
 
     report.shift_cells = state.costmap.recentre(pose.position());
     report.decayed_cells = state.costmap.decay(&params.costmap, input.stamp);

@@ -196,6 +196,16 @@ fn resets_on_time_going_back_and_refuses_bad_pose() {
         Time::from_secs_f64(5.0),
         &[],
     );
+    // The rear lidar's scan a little older than the front one's is no jump.
+    let r = step(
+        &params,
+        &mut state,
+        &world,
+        robot,
+        Time::from_secs_f64(4.95),
+        &[],
+    );
+    assert_eq!(r.reset, None);
     let r = step(
         &params,
         &mut state,
