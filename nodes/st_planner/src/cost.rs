@@ -212,6 +212,7 @@ pub struct Problem<'a> {
     gt: Vec<f64>,
     gq: Vec<DVec2>,
     sample_gt: Vec<f64>,
+    near: Vec<usize>,
     terms: CostTerms,
 }
 
@@ -268,6 +269,7 @@ impl<'a> Problem<'a> {
             gt: vec![0.0; pieces],
             gq: vec![DVec2::ZERO; pieces - 1],
             sample_gt: vec![0.0; pieces],
+            near: Vec::with_capacity(people.len()),
             terms: CostTerms::default(),
         }
     }
@@ -400,6 +402,7 @@ impl<'a> Problem<'a> {
         let hard = p.hard_clearance_m;
 
         let mut total = 0.0;
+        let mut near = std::mem::take(&mut self.near);
         let mut heading = self.start_heading;
         let mut t_start = 0.0;
         let inv_k = 1.0 / k_samples as f64;
@@ -409,6 +412,31 @@ impl<'a> Problem<'a> {
             let c: [DVec2; 6] = [c[0], c[1], c[2], c[3], c[4], c[5]];
             let mut gt_piece = 0.0;
             let mut gt_moving = 0.0;
+            // People who can come within reach of any of this piece's samples: the samples'
+            // bounding box, grown by the reach, against each person's path over the piece.
+            near.clear();
+            if m.dynamic_obstacle && !self.people.is_empty() {
+                let mut lo = DVec2::splat(f64::INFINITY);
+                let mut hi = DVec2::splat(f64::NEG_INFINITY);
+                for j in 0..=k_samples {
+                    let t = j as f64 * inv_k * dur;
+                    let mut pos = c[5];
+                    for k in (0..5).rev() {
+                        pos = pos * t + c[k];
+                    }
+                    lo = lo.min(pos);
+                    hi = hi.max(pos);
+                }
+                let grow = reach + fp.centre_offset_m.abs();
+                for (idx, person) in self.people.iter().enumerate() {
+                    let a = person.at(t_start);
+                    let b = person.at(t_start + dur);
+                    let g = grow + person.radius_m;
+                    if a.min(b).cmple(hi + g).all() && a.max(b).cmpge(lo - g).all() {
+                        near.push(idx);
+                    }
+                }
+            }
             for j in 0..=k_samples {
                 let frac = j as f64 * inv_k;
                 let t = frac * dur;
@@ -496,7 +524,8 @@ impl<'a> Problem<'a> {
                         let t_abs = t_start + t;
                         let centre = pos + fp.centre_offset_m * h;
                         let mut raw = 0.0;
-                        for person in self.people {
+                        for &idx in &near {
+                            let person = &self.people[idx];
                             let cp = person.at(t_abs);
                             let lim = reach + person.radius_m;
                             if (cp - centre).length_squared() >= lim * lim {
@@ -538,6 +567,7 @@ impl<'a> Problem<'a> {
             self.sample_gt[i] = gt_moving;
             t_start += dur;
         }
+        self.near = near;
         // People move with absolute time, so every earlier piece's duration shifts later samples.
         let mut later = 0.0;
         for i in (0..self.pieces).rev() {
@@ -753,6 +783,71 @@ mod tests {
         s.head.acceleration_mps2 = DVec2::ZERO;
         s.tail.velocity_mps = DVec2::ZERO;
         check_gradient_in(s, TermMask::ALL, PlannerWeights::default(), true);
+    }
+
+    /// `J_h` (with the per-piece people filter) equals a brute-force trapezoid quadrature over
+    /// every person at every sample, for people scattered over the whole scene.
+    #[test]
+    fn dynamic_term_matches_brute_force() {
+        let mut s = scene(0.2);
+        for k in 0..40 {
+            let a = k as f64 * 0.7;
+            s.people.push(MovingDisc {
+                position_m: DVec2::new(4.0 + 5.0 * a.cos(), 3.0 * (1.3 * a).sin()),
+                velocity_mps: DVec2::new(0.8 * (2.1 * a).cos(), 0.8 * (0.7 * a).sin()),
+                radius_m: 0.2 + 0.01 * k as f64,
+            });
+        }
+        let w = PlannerWeights::default();
+        let mut pb = Problem::new(
+            &s.params,
+            &w,
+            s.head,
+            s.tail,
+            DVec2::X,
+            4,
+            &s.people,
+            &s.field,
+        );
+        pb.mask = only(|m| m.dynamic_obstacle = true);
+        let x = pb.pack(&s.waypoints, &s.durations);
+        let mut g = vec![0.0; x.len()];
+        pb.evaluate(&x, &mut g);
+        let got = pb.terms().dynamic_obstacle;
+        let pieces = pb.pieces_of(&x).expect("pieces");
+        let fp = FootprintModel::new(&s.params);
+        let k = s.params.samples_per_piece as usize;
+        let mut want = 0.0;
+        let mut t0 = 0.0;
+        for piece in &pieces {
+            for j in 0..=k {
+                let t = piece.duration_s * j as f64 / k as f64;
+                let st = piece.eval(t);
+                let h = st.velocity_mps.normalize();
+                let trap = if j == 0 || j == k { 0.5 } else { 1.0 };
+                for person in &s.people {
+                    let (d, _, _) =
+                        fp.disc_distance(st.position_m, h, person.at(t0 + t), person.radius_m);
+                    let x = s.params.d_dynamic_th_m - d;
+                    if x > 0.0 {
+                        let (l, _) = clearance_penalty(
+                            x,
+                            d,
+                            s.params.smooth_l1_eps,
+                            s.params.collision_penalty_factor,
+                            s.params.hard_clearance_m,
+                        );
+                        want += trap * piece.duration_s / k as f64 * l;
+                    }
+                }
+            }
+            t0 += piece.duration_s;
+        }
+        assert!(want > 0.1, "scene too easy: {want}");
+        assert!(
+            (got - want).abs() < 1e-9 * (1.0 + want),
+            "filtered {got} vs brute force {want}"
+        );
     }
 
     #[test]
