@@ -55,6 +55,11 @@ const CASES: &[Case] = &[
         needs_python: false,
     },
     Case {
+        name: "two_hosts_over_veth_with_interface_selection",
+        run: two_hosts,
+        needs_python: false,
+    },
+    Case {
         name: "bad_domain_id_is_a_clear_error",
         run: bad_domain_id,
         needs_python: false,
@@ -383,9 +388,13 @@ impl Proc {
 
     /// SIGINT, then the exit status (a clean node exits 0 within a few seconds).
     fn interrupt(&mut self) -> Result<ExitStatus, String> {
+        self.signal("-INT")
+    }
+
+    fn signal(&mut self, sig: &str) -> Result<ExitStatus, String> {
         let pid = self.child.id().to_string();
         Command::new("kill")
-            .args(["-INT", &pid])
+            .args([sig, &pid])
             .status()
             .map_err(|e| format!("cannot run kill: {e}"))?;
         self.wait(Duration::from_secs(10))
@@ -508,7 +517,8 @@ fn latched_late_joiner() -> CaseResult {
             echo.report()
         ));
     }
-    let s = talker.interrupt()?;
+    // What a launch system or systemd sends: the node must leave cleanly and exit 0.
+    let s = talker.signal("-TERM")?;
     expect_success(&mut talker, s)
 }
 
@@ -667,6 +677,150 @@ fn remap_and_namespace() -> CaseResult {
     }
     let s = talker.interrupt()?;
     expect_success(&mut talker, s)
+}
+
+/// Two named network namespaces joined by a veth pair stand in for the NUC and the Orin NX;
+/// removed when the case ends, however it ends.
+struct Hosts {
+    names: [String; 2],
+}
+
+impl Drop for Hosts {
+    fn drop(&mut self) {
+        for n in &self.names {
+            let _ = Command::new("ip").args(["netns", "delete", n]).status();
+        }
+    }
+}
+
+fn ip(args: &[&str]) -> CaseResult {
+    let o = Command::new("ip")
+        .args(args)
+        .output()
+        .map_err(|e| format!("ip: {e}"))?;
+    if o.status.success() {
+        Ok(())
+    } else {
+        Err(format!(
+            "ip {}: {}",
+            args.join(" "),
+            String::from_utf8_lossy(&o.stderr)
+        ))
+    }
+}
+
+fn two_hosts() -> CaseResult {
+    let tag = std::process::id();
+    let hosts = Hosts {
+        names: [format!("swan-nuc-{tag}"), format!("swan-orin-{tag}")],
+    };
+    let [nuc, orin] = &hosts.names;
+    for n in [nuc, orin] {
+        ip(&["netns", "add", n])?;
+    }
+    ip(&[
+        "link",
+        "add",
+        "veth-nuc",
+        "netns",
+        nuc,
+        "type",
+        "veth",
+        "peer",
+        "name",
+        "veth-orin",
+        "netns",
+        orin,
+    ])?;
+    for (n, dev, addr) in [
+        (nuc, "veth-nuc", "10.77.0.1/24"),
+        (orin, "veth-orin", "10.77.0.2/24"),
+    ] {
+        ip(&["-n", n, "addr", "add", addr, "dev", dev])?;
+        ip(&["-n", n, "link", "set", dev, "up"])?;
+        ip(&["-n", n, "link", "set", "lo", "up"])?;
+    }
+    // The talker names its interface, the echo gives its address: both forms of the setting.
+    let talker_bin = bin("swan_talker").to_string_lossy().into_owned();
+    let echo_bin = bin("swan_echo").to_string_lossy().into_owned();
+    let mut talker = Proc::spawn(
+        Path::new("ip"),
+        &[
+            "netns",
+            "exec",
+            nuc,
+            "env",
+            "SWAN_DDS_INTERFACES=veth-nuc",
+            &talker_bin,
+        ],
+    )?;
+    let mut echo = Proc::spawn(
+        Path::new("ip"),
+        &[
+            "netns",
+            "exec",
+            orin,
+            "env",
+            "SWAN_DDS_INTERFACES=10.77.0.2",
+            &echo_bin,
+            "/scan",
+            "sensor_msgs/LaserScan",
+            "--count",
+            "3",
+            "--timeout-s",
+            &timeout_arg(),
+        ],
+    )?;
+    let s = echo.wait(WAIT + Duration::from_secs(10))?;
+    expect_success(&mut echo, s)?;
+    if stamps(&echo.out_seen).len() != 3 {
+        return Err(format!(
+            "expected 3 scans across the veth link\n{}",
+            echo.report()
+        ));
+    }
+    let s = talker.interrupt()?;
+    expect_success(&mut talker, s)?;
+    // The setting also fences: a talker kept to its loopback is not heard across the link.
+    let mut talker = Proc::spawn(
+        Path::new("ip"),
+        &[
+            "netns",
+            "exec",
+            nuc,
+            "env",
+            "SWAN_DDS_INTERFACES=lo",
+            &talker_bin,
+        ],
+    )?;
+    let mut echo = Proc::spawn(
+        Path::new("ip"),
+        &[
+            "netns",
+            "exec",
+            orin,
+            "env",
+            "SWAN_DDS_INTERFACES=veth-orin",
+            &echo_bin,
+            "/scan",
+            "sensor_msgs/LaserScan",
+            "--count",
+            "1",
+            "--timeout-s",
+            "4",
+        ],
+    )?;
+    let s = echo.wait(Duration::from_secs(15))?;
+    if s.success() || !stamps(&echo.out_seen).is_empty() {
+        return Err(format!(
+            "a loopback-only talker was heard on another host\n{}",
+            echo.report()
+        ));
+    }
+    let s = talker.interrupt()?;
+    expect_success(&mut talker, s)?;
+    drop(hosts);
+    Ok(())
 }
 
 fn bad_domain_id() -> CaseResult {
