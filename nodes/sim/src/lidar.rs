@@ -491,4 +491,26 @@ robot:
         assert!((last - first).abs() < 1e-4);
         assert!(s.scan.ranges_m[270].is_infinite());
     }
+
+    proptest::proptest! {
+        /// From anywhere inside a rectangular room, facing anywhere, every beam reads the
+        /// analytic distance from the sensor to the room's boundary along that beam.
+        #[test]
+        fn every_beam_matches_the_analytic_room(x in -4.5..4.5f64, y in -2.5..2.5f64, yaw in -3.2..3.2f64) {
+            let text = "name: room\nbounds: [-6, -4, 6, 4]\nwalls:\n  - points: [[-5, -3], [5, -3], [5, 3], [-5, 3]]\n    closed: true\nrobot:\n  starts: [[0, 0, 0]]\n  goals: [[1, 0]]\n";
+            let w = World::from_yaml(text, Path::new("room.yaml")).expect("scene");
+            let l = exact(181);
+            let mut rng = ChaCha8Rng::seed_from_u64(0);
+            let s = l.scan(&w, &[], &Pose2::new(x, y, yaw), &mut rng, Time::ZERO);
+            for i in 0..181 {
+                let a = yaw + s.scan.beam_angle_rad(i);
+                let d = DVec2::new(a.cos(), a.sin());
+                let tx = if d.x > 0.0 { (5.0 - x) / d.x } else if d.x < 0.0 { (-5.0 - x) / d.x } else { f64::INFINITY };
+                let ty = if d.y > 0.0 { (3.0 - y) / d.y } else if d.y < 0.0 { (-3.0 - y) / d.y } else { f64::INFINITY };
+                let expect = tx.min(ty);
+                proptest::prop_assert!((s.scan.ranges_m[i] as f64 - expect).abs() < 1e-4 * expect.max(1.0),
+                    "beam {} reads {} expected {}", i, s.scan.ranges_m[i], expect);
+            }
+        }
+    }
 }

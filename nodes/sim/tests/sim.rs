@@ -371,3 +371,51 @@ fn params_validate_and_load_from_a_ros_file() {
         .to_string();
     assert!(e.contains("episode.v_safe_mps") && e.contains("-1"), "{e}");
 }
+
+#[test]
+fn people_stay_on_the_floor_of_every_scene() {
+    use swan_sim::geom::point_in_polygon;
+    for (file, text) in scenes::ALL {
+        let s = sim(text, SimParams::default());
+        let w = s.world();
+        let mut st = s.reset(4);
+        let mut reached = 0;
+        for _ in 0..300 {
+            s.step(&mut st, Command::STOP, 0.1).expect("step");
+            for p in &st.crowd.people {
+                assert!(
+                    w.obstacle_containing(p.position_m).is_none(),
+                    "{file}: {} inside an obstacle",
+                    p.id
+                );
+                for wall in &w.walls {
+                    // Closed walls are the floor's outline: people stay inside it.
+                    if wall.first() == wall.last() {
+                        assert!(
+                            point_in_polygon(p.position_m, wall),
+                            "{file}: {} left the floor",
+                            p.id
+                        );
+                    }
+                }
+                let d = w
+                    .nearest_static(p.position_m)
+                    .map_or(f64::INFINITY, |(d, _)| d);
+                assert!(
+                    d >= p.radius_m - 0.05,
+                    "{file}: {} overlaps a wall by {}",
+                    p.id,
+                    p.radius_m - d
+                );
+            }
+        }
+        for p in &st.crowd.people {
+            reached += p.route_ends_reached;
+        }
+        // In 30 s most people reach at least one end of their route.
+        assert!(
+            reached as usize >= st.crowd.people.len() / 2,
+            "{file}: only {reached} route ends"
+        );
+    }
+}
