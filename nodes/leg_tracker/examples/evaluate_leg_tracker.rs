@@ -2,7 +2,14 @@
 //!
 //! ```text
 //! cargo run -p swan-leg-tracker --example evaluate_leg_tracker --release -- \
-//!     [--scene junction|open31|path/to/scene.yaml]... [--runs 3] [--seconds 60] [--seed 7]
+//!     [--scene path/to/scene.yaml|junction|open31]... [--runs 3] [--seconds 60] [--seed 7] \
+//!     [--set tracking.process_noise_m2ps3=2.0]...
+//! ```
+//!
+//! Without `--scene`, the paper's four scenes of `params/scenes/` (training world, test
+//! scenes 1-3). `junction` and `open31` are the generated scenes the training program uses.
+//!
+//! ```text
 //! ```
 //!
 //! Each run drives the robot (exact odometry, 0.8 m/s) between a start and a goal of the
@@ -61,7 +68,11 @@ fn parse_args() -> Result<Args> {
         }
     }
     if a.scenes.is_empty() {
-        a.scenes = vec!["junction".into(), "open31".into()];
+        let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/../../params/scenes");
+        a.scenes = ["training", "test1_obstacles", "test2_crowd", "test3_indoor"]
+            .iter()
+            .map(|s| format!("{dir}/{s}.yaml"))
+            .collect();
     }
     Ok(a)
 }
@@ -189,8 +200,11 @@ fn main() -> Result<()> {
             time_offset += args.seconds + 1.0;
         }
         let s = acc.summary();
+        let name = std::path::Path::new(scene)
+            .file_stem()
+            .map_or(scene.clone(), |s| s.to_string_lossy().into_owned());
         println!(
-            "scene {scene}: {} runs x {} s, {} scored frames, mean update {:.1} us (one scan)",
+            "scene {name}: {} runs x {} s, {} scored frames, mean update {:.1} us (one scan)",
             args.runs,
             args.seconds,
             s.frames,

@@ -115,7 +115,7 @@ fn dataset(params: &LegTrackerParams, episodes: usize, seed: u64) -> Result<Vec<
                 k += 1;
                 // Skip the first second (people placed, not yet walking) and keep every
                 // fourth scan, so that consecutive samples are not near-copies.
-                if run.t_s < 1.0 || k % 4 != 0 {
+                if run.t_s < 1.0 || !k.is_multiple_of(4) {
                     continue;
                 }
                 let i = if ls.scan.frame_id == "laser_front" {

@@ -114,6 +114,7 @@ pub struct State {
     candidates: Vec<(Cluster, LegCandidate)>,
     measurements: Vec<PersonMeasurement>,
     leg_to_meas: Vec<Option<usize>>,
+    predicted: Vec<DVec2>,
 }
 
 impl State {
@@ -141,6 +142,7 @@ impl State {
             candidates: Vec::new(),
             measurements: Vec::new(),
             leg_to_meas: Vec::new(),
+            predicted: Vec::new(),
         }
     }
 
@@ -297,10 +299,12 @@ fn process_scan(
     }
 
     let legs: Vec<LegCandidate> = state.candidates.iter().map(|(_, l)| *l).collect();
+    state.tracker.predicted_confirmed(t, &mut state.predicted);
     people::pair_legs(
         &params.people,
         &params.tracking,
         &legs,
+        &state.predicted,
         &mut state.measurements,
         &mut state.leg_to_meas,
     );

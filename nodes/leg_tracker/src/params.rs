@@ -115,6 +115,9 @@ pub struct PeopleParams {
     pub single_leg_threshold: f64,
     /// Body radius written into each output person, metres.
     pub person_radius_m: f64,
+    /// A confirmed track claims the legs within this distance of its predicted position
+    /// before blind pairing (0 disables), metres.
+    pub track_leg_radius_m: f64,
 }
 
 /// The people tracker: constant-velocity Kalman filter, global assignment, track life cycle.
@@ -229,6 +232,7 @@ impl Default for PeopleParams {
             allow_single_leg: true,
             single_leg_threshold: 0.6,
             person_radius_m: 0.3,
+            track_leg_radius_m: 0.4,
         }
     }
 }
@@ -350,6 +354,7 @@ impl NodeParams for LegTrackerParams {
         )?;
         check_fraction("people.single_leg_threshold", p.single_leg_threshold)?;
         check_range("people.person_radius_m", p.person_radius_m, 0.05, 2.0)?;
+        check_range("people.track_leg_radius_m", p.track_leg_radius_m, 0.0, 2.0)?;
 
         let t = &self.tracking;
         check_positive("tracking.process_noise_m2ps3", t.process_noise_m2ps3)?;

@@ -13,14 +13,17 @@ pub struct LegCandidate {
     pub width_m: f64,
 }
 
-/// Pairs legs closest-first within `max_leg_pair_distance_m` (a greedy matching: optimal
-/// for the typical case of well-separated people, and it never pairs across a closer
-/// partner). Unpaired legs become one-leg candidates when allowed. `leg_to_measurement[i]`
-/// receives the index in `out` of the measurement leg `i` went into.
+/// Pairs legs into person measurements. First, each tracked person (`tracks`: positions
+/// predicted to the scan time) claims up to two legs within `track_leg_radius_m`, nearest
+/// pairs first, so that in a crowd the right leg of one person is not paired with the left
+/// leg of the next. The remaining legs pair closest-first within `max_leg_pair_distance_m`
+/// (greedy: it never pairs across a closer partner). Unpaired legs become one-leg candidates
+/// when allowed. `leg_to_measurement[i]` receives the index in `out` of leg `i`'s measurement.
 pub fn pair_legs(
     p: &PeopleParams,
     t: &TrackingParams,
     legs: &[LegCandidate],
+    tracks: &[DVec2],
     out: &mut Vec<PersonMeasurement>,
     leg_to_measurement: &mut Vec<Option<usize>>,
 ) {
@@ -28,10 +31,53 @@ pub fn pair_legs(
     leg_to_measurement.clear();
     leg_to_measurement.resize(legs.len(), None);
     let n = legs.len();
+    let mut taken = vec![false; n];
+    if p.track_leg_radius_m > 0.0 && !tracks.is_empty() {
+        let r2 = p.track_leg_radius_m * p.track_leg_radius_m;
+        let mut near: Vec<(f64, usize, usize)> = Vec::new();
+        for (k, tp) in tracks.iter().enumerate() {
+            for (i, l) in legs.iter().enumerate() {
+                let d2 = l.centre_m.distance_squared(*tp);
+                if d2 <= r2 {
+                    near.push((d2, k, i));
+                }
+            }
+        }
+        near.sort_by(|a, b| a.0.total_cmp(&b.0));
+        let mut claimed: Vec<[Option<usize>; 2]> = vec![[None, None]; tracks.len()];
+        let mut owner = vec![false; n];
+        for (_, k, i) in near {
+            if owner[i] {
+                continue;
+            }
+            let c = &mut claimed[k];
+            if c[0].is_none() {
+                c[0] = Some(i);
+                owner[i] = true;
+            } else if c[1].is_none() {
+                c[1] = Some(i);
+                owner[i] = true;
+            }
+        }
+        // Only complete pairs are decided here; a track with one leg near it leaves that leg
+        // to the general pairing below (its partner may lie just outside the radius).
+        let lim2 = p.max_leg_pair_distance_m * p.max_leg_pair_distance_m;
+        for c in claimed {
+            if let [Some(i), Some(j)] = c
+                && legs[i].centre_m.distance_squared(legs[j].centre_m) <= lim2
+            {
+                taken[i] = true;
+                taken[j] = true;
+                leg_to_measurement[i] = Some(out.len());
+                leg_to_measurement[j] = Some(out.len());
+                out.push(pair(t, &legs[i], &legs[j]));
+            }
+        }
+    }
     let lim2 = p.max_leg_pair_distance_m * p.max_leg_pair_distance_m;
     let mut pairs: Vec<(f64, usize, usize)> = Vec::new();
-    for i in 0..n {
-        for j in i + 1..n {
+    for i in (0..n).filter(|&i| !taken[i]) {
+        for j in (i + 1..n).filter(|&j| !taken[j]) {
             let d2 = legs[i].centre_m.distance_squared(legs[j].centre_m);
             if d2 <= lim2 {
                 pairs.push((d2, i, j));
@@ -39,7 +85,6 @@ pub fn pair_legs(
         }
     }
     pairs.sort_by(|a, b| a.0.total_cmp(&b.0));
-    let mut taken = vec![false; n];
     for (_, i, j) in pairs {
         if taken[i] || taken[j] {
             continue;
@@ -48,14 +93,7 @@ pub fn pair_legs(
         taken[j] = true;
         leg_to_measurement[i] = Some(out.len());
         leg_to_measurement[j] = Some(out.len());
-        let (a, b) = (&legs[i], &legs[j]);
-        out.push(PersonMeasurement {
-            position_m: 0.5 * (a.centre_m + b.centre_m),
-            std_m: t.pair_measurement_std_m,
-            // Two independent leg detections make a person likelier than either alone.
-            probability: 1.0 - (1.0 - a.probability) * (1.0 - b.probability),
-            legs: 2,
-        });
+        out.push(pair(t, &legs[i], &legs[j]));
     }
     if !p.allow_single_leg {
         return;
@@ -77,6 +115,16 @@ pub fn pair_legs(
             probability: l.probability,
             legs: if both { 2 } else { 1 },
         });
+    }
+}
+
+fn pair(t: &TrackingParams, a: &LegCandidate, b: &LegCandidate) -> PersonMeasurement {
+    PersonMeasurement {
+        position_m: 0.5 * (a.centre_m + b.centre_m),
+        std_m: t.pair_measurement_std_m,
+        // Two independent leg detections make a person likelier than either alone.
+        probability: 1.0 - (1.0 - a.probability) * (1.0 - b.probability),
+        legs: 2,
     }
 }
 
@@ -102,7 +150,7 @@ mod tests {
             leg(3.0, 0.0, 0.9),
             leg(6.0, 0.0, 0.55),
         ];
-        pair_legs(&pp, &tp, &legs, &mut out, &mut map);
+        pair_legs(&pp, &tp, &legs, &[], &mut out, &mut map);
         assert_eq!(map, vec![Some(0), Some(0), Some(1), None]);
         assert_eq!(out.len(), 2, "{out:?}");
         assert_eq!(out[0].legs, 2);
@@ -117,8 +165,32 @@ mod tests {
         let (pp, tp) = (PeopleParams::default(), TrackingParams::default());
         let (mut out, mut map) = (Vec::new(), Vec::new());
         let legs = [leg(0.0, 0.0, 0.9), leg(0.2, 0.0, 0.9), leg(0.5, 0.0, 0.9)];
-        pair_legs(&pp, &tp, &legs, &mut out, &mut map);
+        pair_legs(&pp, &tp, &legs, &[], &mut out, &mut map);
         assert_eq!(out[0].position_m, DVec2::new(0.1, 0.0));
         assert_eq!(out[1].legs, 1);
+    }
+
+    #[test]
+    fn tracked_people_keep_their_own_legs() {
+        let (pp, tp) = (PeopleParams::default(), TrackingParams::default());
+        let (mut out, mut map) = (Vec::new(), Vec::new());
+        // Two people 0.58 m apart side by side, legs 0.32 m apart each: the inner legs are
+        // closest (0.26 m), so blind pairing joins them; the tracks know better.
+        let legs = [
+            leg(0.0, 0.0, 0.9),
+            leg(0.32, 0.0, 0.9),
+            leg(0.58, 0.0, 0.9),
+            leg(0.9, 0.0, 0.9),
+        ];
+        pair_legs(&pp, &tp, &legs, &[], &mut out, &mut map);
+        assert_eq!(
+            map,
+            vec![Some(1), Some(0), Some(0), Some(2)],
+            "blind: the inner legs pair, the outer ones stand alone"
+        );
+        let tracks = [DVec2::new(0.16, 0.0), DVec2::new(0.74, 0.0)];
+        pair_legs(&pp, &tp, &legs, &tracks, &mut out, &mut map);
+        assert_eq!(map, vec![Some(0), Some(0), Some(1), Some(1)]);
+        assert!((out[0].position_m - DVec2::new(0.16, 0.0)).length() < 1e-12);
     }
 }

@@ -286,6 +286,16 @@ impl Tracker {
         }
     }
 
+    /// Positions of the confirmed tracks predicted to `t` (constant velocity), without
+    /// changing the filters.
+    pub fn predicted_confirmed(&self, t: Time, out: &mut Vec<DVec2>) {
+        out.clear();
+        out.extend(self.tracks.iter().filter(|tr| tr.confirmed).map(|tr| {
+            let dt = t.secs_since(tr.time).max(0.0);
+            tr.position_m() + tr.velocity_mps() * dt
+        }));
+    }
+
     /// Confirmed tracks as people at `t` (positions predicted to `t`).
     pub fn people(&self, p: &TrackingParams, t: Time, radius_m: f64) -> Vec<Person> {
         self.tracks
