@@ -174,6 +174,9 @@ pub struct ReplanParams {
     pub goal_speed_tolerance_mps: f64,
     /// A goal farther than this from the current plan's goal is a new goal, metres.
     pub goal_change_m: f64,
+    /// A new goal within this distance of the previous one is still warm-started from the
+    /// previous plan (with the new end), metres; farther, the front end runs again.
+    pub warm_goal_shift_m: f64,
     /// Deceleration of the braking trajectory, m/s^2.
     pub brake_decel_mps2: f64,
 }
@@ -189,6 +192,7 @@ impl Default for ReplanParams {
             goal_tolerance_m: 0.3,
             goal_speed_tolerance_mps: 0.1,
             goal_change_m: 0.2,
+            warm_goal_shift_m: 1.0,
             brake_decel_mps2: 1.5,
         }
     }
@@ -351,6 +355,7 @@ impl NodeParams for StPlannerParams {
             10.0,
         )?;
         check_positive("replan.goal_change_m", r.goal_change_m)?;
+        check_range("replan.warm_goal_shift_m", r.warm_goal_shift_m, 0.0, 100.0)?;
         check_positive("replan.brake_decel_mps2", r.brake_decel_mps2)?;
         Ok(())
     }

@@ -729,13 +729,16 @@ impl Planner {
             .plan
             .as_ref()
             .filter(|p| {
-                // A plan to a stand-in for an unreachable goal is redone from the front end.
+                // A local goal sliding along the global path keeps the warm start (only the
+                // end moves); a plan to a stand-in for an unreachable goal is redone from the
+                // front end.
                 !p.braking
-                    && (p.goal.position_m - goal.position_m).length() <= params.replan.goal_change_m
+                    && (p.goal.position_m - goal.position_m).length()
+                        <= params.replan.warm_goal_shift_m
                     && (p.tail.position_m - p.goal.position_m).length()
                         <= params.replan.goal_change_m
             })
-            .and_then(|p| shift_plan(params, p, now).map(|(q, t)| (q, t, p.tail)));
+            .and_then(|p| shift_plan(params, p, now).map(|(q, t)| (q, t, tail)));
         if let Some((wq, wt, wtail)) = &warm {
             status.warm_started = true;
             result = attempt(wq, wt, *wtail, &mut status);

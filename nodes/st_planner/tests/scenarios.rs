@@ -451,6 +451,26 @@ fn replans_on_weights_collision_and_tracking_error() {
     );
     assert!(out.status.success, "{:?}", out.status);
 
+    // The local goal slides 0.6 m along the path: a new goal, still warm-started, ending there.
+    let moved = Goal::stop_at(DVec2::new(8.6, 0.0));
+    let out = Planner::update(
+        &params,
+        &mut state,
+        world.input(
+            Time::from_secs_f64(0.35),
+            robot_from(out.trajectory.as_ref().expect("plan"), 0.05),
+            Some(moved),
+        ),
+    );
+    assert_eq!(out.status.replan_reason, Some(ReplanReason::NewGoal));
+    assert!(
+        out.status.warm_started && out.status.success,
+        "{:?}",
+        out.status
+    );
+    let tr3 = out.trajectory.clone().expect("plan");
+    assert!((tr3.eval_rel(tr3.duration_s()).position_m - moved.position_m).length() < 1e-6);
+
     // The robot is pushed 0.5 m off the plan: tracking error.
     let mut off = robot_from(out.trajectory.as_ref().expect("plan"), 0.1);
     off.pose.y_m += 0.5;
