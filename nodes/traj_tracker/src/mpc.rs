@@ -271,6 +271,11 @@ impl Mpc {
             // equilibration the solve takes 5 instead of 7 iterations here (about 30 % less
             // time), and the reused solver does not carry the first problem's scaling.
             equilibrate_enable: false,
+            // Iterative refinement of each KKT solve took half of the solve time at its
+            // default tolerances (1e-13); at 1e-9 it still cleans up the regularisation error
+            // (the QP's answer is unchanged to 1e-5) for about two thirds of the cost.
+            iterative_refinement_reltol: 1e-9,
+            iterative_refinement_abstol: 1e-10,
             ..DefaultSettings::default()
         };
         Self {
