@@ -447,7 +447,9 @@ impl McapFile {
         let head = read_at(&self.file, pos + RECORD_PREFIX, len.min(64))
             .ok()
             .and_then(|h| parse::chunk_header(&h));
-        let Some(h) = head.filter(|h| h.data_offset as u64 + h.compressed_size == len) else {
+        let Some(h) =
+            head.filter(|h| (h.data_offset as u64).checked_add(h.compressed_size) == Some(len))
+        else {
             report.push(
                 &path,
                 pos,
@@ -503,7 +505,7 @@ impl McapFile {
                     continue;
                 };
                 let known = matches!(h.compression.as_str(), "" | "zstd" | "lz4");
-                let consistent = h.data_offset as u64 + h.compressed_size == len;
+                let consistent = (h.data_offset as u64).checked_add(h.compressed_size) == Some(len);
                 let fits = start
                     .checked_add(RECORD_PREFIX)
                     .and_then(|b| b.checked_add(len))

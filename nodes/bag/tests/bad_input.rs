@@ -366,3 +366,18 @@ proptest! {
         }
     }
 }
+
+/// Regression (found by the fuzz target): a chunk header whose compressed size makes
+/// `header + compressed size` overflow `u64` must be rejected, not wrap or panic.
+#[test]
+fn regression_chunk_size_overflow() {
+    let path =
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/fuzz_chunk_size_overflow.mcap");
+    let mut r = BagReader::open(&path).expect("open");
+    assert!(!r.report().is_clean());
+    let mut it = r.messages(&Filter::all());
+    for m in it.by_ref() {
+        let _ = m.decode::<swan_msgs::sensor_msgs::LaserScan>();
+    }
+    let _ = it.report().to_string();
+}
