@@ -1,9 +1,15 @@
 //! CDR encode + decode of a 1080-beam LaserScan (a 270 deg lidar at 0.25 deg): the hottest
 //! message of the stack, two lidars at 10 Hz each. Goal: encode + decode under 5 us.
+//!
+//! Each case runs twice: wall time (criterion's default) and this thread's CPU time
+//! (`*_cpu_time`), which on a shared, loaded machine leaves out the time the benchmark
+//! thread was descheduled and so is the figure to compare against the goal there.
 
 use std::hint::black_box;
 
-use criterion::{Criterion, Throughput, criterion_group, criterion_main};
+use cpu_time::ThreadTime;
+use criterion::measurement::WallTime;
+use criterion::{BenchmarkGroup, Criterion, Throughput, criterion_group, criterion_main};
 use swan_msgs::builtin_interfaces::Time;
 use swan_msgs::sensor_msgs::LaserScan;
 use swan_msgs::std_msgs::Header;
@@ -47,7 +53,35 @@ fn bench(c: &mut Criterion) {
     group.bench_function("encode_decode", |b| {
         b.iter(|| decode::<LaserScan>(&encode(black_box(&msg))))
     });
+    cpu_bench(&mut group, "encode_cpu_time", || {
+        black_box(encode(black_box(&msg)));
+    });
+    cpu_bench(&mut group, "decode_cpu_time", || {
+        black_box(decode::<LaserScan>(black_box(&bytes)).ok());
+    });
+    // Reference: the same bytes through cdr-encoding's deserializer (what ros2-client uses).
+    cpu_bench(&mut group, "decode_with_cdr_encoding_cpu_time", || {
+        black_box(
+            cdr_encoding::from_bytes::<LaserScan, byteorder::LittleEndian>(black_box(&bytes[4..]))
+                .ok(),
+        );
+    });
+    cpu_bench(&mut group, "encode_decode_cpu_time", || {
+        black_box(decode::<LaserScan>(&encode(black_box(&msg))).ok());
+    });
     group.finish();
+}
+
+fn cpu_bench(group: &mut BenchmarkGroup<'_, WallTime>, name: &str, mut f: impl FnMut()) {
+    group.bench_function(name, |b| {
+        b.iter_custom(|iters| {
+            let start = ThreadTime::now();
+            for _ in 0..iters {
+                f();
+            }
+            start.elapsed()
+        })
+    });
 }
 
 criterion_group!(benches, bench);

@@ -8,15 +8,17 @@
 //! - Trailing bytes: up to 3 bytes after the message are accepted, because DDS writers pad
 //!   the serialized payload to a multiple of 4 (and record the count in the option bytes);
 //!   4 or more is [`CdrError::TrailingBytes`], since then the bytes are not this message.
-//! - Strings: cdr-encoding drops the last byte of a string as its NUL terminator without
-//!   checking it is NUL (tolerated for interop), and rejects a string that is not UTF-8.
+//! - Strings: the last counted byte is dropped as the NUL terminator without checking it is
+//!   NUL (as cdr-encoding does, for interop), and a string that is not UTF-8 is an error.
 //!
-//! Malformed input never panics and never allocates by the declared length: cdr-encoding
-//! checks every string and byte run against the remaining input before copying it, and gives
-//! serde no size hint for sequences, so a sequence's storage grows only as elements actually
-//! decode (each element takes at least one input byte).
+//! Encoding is cdr-encoding's (RustDDS's codec); decoding is [`crate::decoder`], which reads
+//! the same format by the same rules, faster and with exact error offsets. Malformed input
+//! never panics and never allocates by a declared length: every string and byte run is
+//! checked against the remaining input before it is copied, and a sequence's size hint is
+//! capped by the remaining bytes (each element takes at least one).
 
 use crate::RosMessage;
+use crate::decoder::{DeError, Reader};
 use byteorder::{BigEndian, LittleEndian};
 
 /// Encapsulation header for plain CDR, little endian, no options.
@@ -40,8 +42,9 @@ pub enum CdrError {
     /// The representation identifier is not plain CDR (`00 00` or `00 01`).
     #[error("unsupported encapsulation {id:02x?}: only plain CDR (00 00, 00 01) is supported")]
     UnsupportedEncapsulation { id: [u8; 2] },
-    /// The buffer ended inside the message (also: a length larger than what is left).
-    #[error("{type_name}: buffer of {len} bytes ends inside the message (at offset {offset})")]
+    /// The buffer ended inside the message (also: a length larger than what is left);
+    /// `offset` is where the value that did not fit starts.
+    #[error("{type_name}: buffer of {len} bytes ends inside the value at offset {offset}")]
     Truncated {
         type_name: String,
         len: usize,
@@ -154,42 +157,50 @@ pub fn decode_prefix<M: RosMessage>(bytes: &[u8]) -> Result<(M, usize), CdrError
     };
     result
         .map(|(msg, used)| (msg, used + 4))
-        .map_err(|(err, used)| map_error::<M>(err, used + 4, bytes.len()))
+        .map_err(|(err, used)| map_error::<M>(err, used, 4, bytes.len()))
 }
 
 fn decode_body<M: RosMessage, BO: byteorder::ByteOrder>(
     body: &[u8],
-) -> Result<(M, usize), (cdr_encoding::Error, usize)> {
-    let mut de = cdr_encoding::CdrDeserializer::<BO>::new(body);
-    match M::deserialize(&mut de) {
-        Ok(msg) => Ok((msg, de.bytes_consumed())),
-        Err(e) => Err((e, de.bytes_consumed())),
+) -> Result<(M, usize), (DeError, usize)> {
+    let mut reader = Reader::<BO>::new(body);
+    match M::deserialize(&mut reader) {
+        Ok(msg) => Ok((msg, reader.position())),
+        Err(e) => Err((e, reader.position())),
     }
 }
 
-fn map_error<M: RosMessage>(err: cdr_encoding::Error, offset: usize, len: usize) -> CdrError {
+/// Maps a body error to [`CdrError`]; `base` is the header's size, added to body offsets.
+fn map_error<M: RosMessage>(err: DeError, position: usize, base: usize, len: usize) -> CdrError {
     let type_name = M::type_name();
     match err {
-        cdr_encoding::Error::Eof => CdrError::Truncated {
+        DeError::Eof { offset } => CdrError::Truncated {
             type_name,
             len,
-            offset,
+            offset: base + offset,
         },
-        cdr_encoding::Error::BadBoolean(value) => CdrError::InvalidBool {
+        DeError::BadBool { value, offset } => CdrError::InvalidBool {
             type_name,
             value,
-            // The bad byte has been consumed.
-            offset: offset.saturating_sub(1),
+            offset: base + offset,
         },
-        cdr_encoding::Error::BadUTF8(e) => CdrError::InvalidUtf8 {
-            type_name,
-            valid_up_to: e.valid_up_to(),
+        DeError::BadUtf8 {
+            valid_up_to,
             offset,
+        } => CdrError::InvalidUtf8 {
+            type_name,
+            valid_up_to,
+            offset: base + offset,
         },
-        other => CdrError::Invalid {
+        DeError::Unsupported { offset, .. } => CdrError::Invalid {
             type_name,
-            offset,
-            reason: other.to_string(),
+            offset: base + offset,
+            reason: err.to_string(),
+        },
+        DeError::Custom(reason) => CdrError::Invalid {
+            type_name,
+            offset: base + position,
+            reason,
         },
     }
 }

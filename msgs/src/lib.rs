@@ -10,6 +10,7 @@ pub mod builtin_interfaces;
 mod byte_seq;
 mod cdr;
 mod counted_seq;
+mod decoder;
 pub mod defs;
 mod fixed_array;
 pub mod geometry_msgs;

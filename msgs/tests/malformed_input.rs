@@ -47,10 +47,11 @@ unsafe impl GlobalAlloc for LargestAllocation {
 static ALLOCATOR: LargestAllocation = LargestAllocation;
 
 /// Bound on one allocation while decoding `len` input bytes: Rust values are a few times
-/// larger than their CDR form, Vec doubling adds 2x, and a sequence may reserve up to 4096
-/// elements (16 KiB of f32) from its declared count.
+/// larger than their CDR form and Vec doubling adds 2x; on top, serde reserves a sequence
+/// from its size hint (capped by the decoder at the remaining byte count) up to its own
+/// "cautious" limit of 1 MiB. What must never happen is an allocation by a forged count.
 fn allocation_bound(len: usize) -> usize {
-    32 * len + 64 * 1024
+    32 * len + 1024 * 1024
 }
 
 /// Most positions probed per valid encoding by each kind of corruption.
@@ -67,10 +68,10 @@ fn check<M: RosMessage>(input: &[u8], tally: &mut Tally) {
     let largest = LARGEST.load(Ordering::Relaxed);
     assert!(
         largest <= allocation_bound(input.len()),
-        "{}: decoding {} bytes allocated {largest} bytes at once ({:02x?})",
+        "{}: decoding {} bytes allocated {largest} bytes at once (input starts {:02x?})",
         M::type_name(),
         input.len(),
-        input
+        &input[..input.len().min(32)]
     );
     tally.inputs += 1;
     tally.errors += usize::from(result.is_err());
