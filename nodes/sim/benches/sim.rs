@@ -2,6 +2,7 @@
 //! odometry 50 Hz, both lidars at 10 Hz with 541 beams), and one lidar scan alone.
 //! Criterion reports the wall time of one simulated second; real-time factor = 1 s / that.
 
+use cpu_time::ThreadTime;
 use criterion::{Criterion, criterion_group, criterion_main};
 use rand::SeedableRng;
 use std::hint::black_box;
@@ -22,21 +23,35 @@ fn bench_scene(c: &mut Criterion, name: &str, text: &str) {
         sim.step(&mut state, Command::STOP, 0.1).expect("step");
     }
     let mut i = 0u64;
-    c.bench_function(&format!("sim_1s/{name}"), |b| {
-        b.iter(|| {
-            for _ in 0..10 {
-                i += 1;
-                let cmd = Command {
-                    speed_mps: 0.8,
-                    steer_rad: 0.2 * ((i as f64) * 0.05).sin(),
-                };
-                let out = sim.step(&mut state, cmd, 0.1).expect("step");
-                black_box(out);
+    let mut one_second = move || {
+        for _ in 0..10 {
+            i += 1;
+            let cmd = Command {
+                speed_mps: 0.8,
+                steer_rad: 0.2 * ((i as f64) * 0.05).sin(),
+            };
+            let out = sim.step(&mut state, cmd, 0.1).expect("step");
+            black_box(out);
+        }
+        // Keep the run in a busy, representative state rather than a finished episode.
+        if state.episode.status != swan_sim::sim::EpisodeStatus::Running {
+            state = sim.reset(i);
+        }
+    };
+    wall_and_cpu(c, &format!("sim_1s/{name}"), &mut one_second);
+}
+
+/// Registers `f` twice: timed by the wall clock, and by this thread's CPU time (`_cpu_time`),
+/// which on a machine shared with other jobs is the figure that means something.
+fn wall_and_cpu(c: &mut Criterion, name: &str, mut f: impl FnMut()) {
+    c.bench_function(name, |b| b.iter(&mut f));
+    c.bench_function(&format!("{name}_cpu_time"), |b| {
+        b.iter_custom(|iters| {
+            let t0 = ThreadTime::now();
+            for _ in 0..iters {
+                f();
             }
-            // Keep the run in a busy, representative state rather than a finished episode.
-            if state.episode.status != swan_sim::sim::EpisodeStatus::Running {
-                state = sim.reset(i);
-            }
+            t0.elapsed()
         })
     });
 }
@@ -49,8 +64,8 @@ fn bench_lidar(c: &mut Criterion) {
     let lidar = Lidar::new(LidarParams::default_front());
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
     let pose = state.robot.pose;
-    c.bench_function("lidar_scan_541/training", |b| {
-        b.iter(|| black_box(lidar.scan(&world, &state.crowd.people, &pose, &mut rng, Time::ZERO)))
+    wall_and_cpu(c, "lidar_scan_541/training", || {
+        black_box(lidar.scan(&world, &state.crowd.people, &pose, &mut rng, Time::ZERO));
     });
 }
 

@@ -341,6 +341,14 @@ impl SimState {
     pub fn people(&self) -> Vec<Person> {
         self.crowd.persons()
     }
+
+    /// `map -> odom` for `/tf`: the episode's start while odometry is exact, drifting with
+    /// odometry noise (what a localiser would publish if it were perfect).
+    pub fn map_to_odom(&self) -> Pose2 {
+        self.robot
+            .pose
+            .compose(&self.odometry.reading().pose.inverse())
+    }
 }
 
 /// A scene and the parameters it runs with; the per-run state is [`SimState`].

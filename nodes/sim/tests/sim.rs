@@ -122,6 +122,24 @@ fn outputs_come_at_their_rates() {
     // The training world is closed: every beam of a lidar inside it has a return.
     assert!(front[0].1.labels.iter().all(|l| *l != BeamLabel::NoReturn));
     assert_eq!(st.time.nanos, 1_000_000_000);
+    // Exact odometry: map -> odom is the start pose, and map -> odom -> base_link the truth.
+    let s2 = sim(scenes::TRAINING, SimParams::default());
+    let mut moving = s2.reset(3);
+    s2.step(
+        &mut moving,
+        Command {
+            speed_mps: 1.0,
+            steer_rad: 0.2,
+        },
+        2.0,
+    )
+    .expect("step");
+    let m2o = moving.map_to_odom();
+    let start = moving.episode.start;
+    assert!((m2o.position() - start.position()).length() < 1e-9);
+    assert!(swan_common::wrap_angle(m2o.yaw_rad - start.yaw_rad).abs() < 1e-9);
+    let last = moving.odometry.reading().pose;
+    assert!((m2o.compose(&last).position() - moving.robot.pose.position()).length() < 1e-9);
     let mounts = s.lidar_mounts();
     assert_eq!(mounts[0].0, "laser_front");
     assert_eq!(
