@@ -634,3 +634,86 @@ fn corrupt_field_and_clock_jumps_do_not_panic() {
     assert!(out.status.replan_reason.is_some(), "{:?}", out.status);
     out.trajectory.expect("plan").validate().expect("finite");
 }
+
+/// A local goal taken 8 m ahead along a straight global path in a corridor, passed at `v_th`
+/// along the path, then the final goal at rest: the robot reaches it without touching a wall,
+/// and most replans are warm-started.
+#[test]
+fn sliding_local_goal_along_a_path() {
+    let params = StPlannerParams::default();
+    let field = ShapeField::open()
+        .with_box(DVec2::new(-3.0, 1.5), DVec2::new(40.0, 2.5))
+        .with_box(DVec2::new(-3.0, -2.5), DVec2::new(40.0, -1.5));
+    let people = vec![person(1, 14.0, 0.3, -0.6, 0.0)];
+    let mut robot = robot_at(0.0, 0.0, 0.0, 0.0);
+    let mut state = PlannerState::default();
+    let (mut warm, mut replans) = (0, 0);
+    let mut reached = false;
+    for k in 0..500 {
+        let now = Time::from_secs_f64(k as f64 * 0.1);
+        let ahead = robot.pose.x_m + 8.0;
+        let goal = if ahead < 25.0 {
+            Goal {
+                position_m: DVec2::new(ahead, 0.0),
+                heading_rad: Some(0.0),
+                speed_mps: params.v_th_mps,
+            }
+        } else {
+            Goal::stop_at(DVec2::new(25.0, 0.0))
+        };
+        let out = Planner::update(
+            &params,
+            &mut state,
+            PlannerInput {
+                now,
+                robot,
+                goal: Some(goal),
+                people: &people,
+                people_stamp: Time::ZERO,
+                field: &field,
+                costmap: None,
+                weights: None,
+            },
+        );
+        if out.status.replan_reason.is_some() {
+            replans += 1;
+            warm += usize::from(out.status.warm_started);
+        }
+        if out.status.goal_reached && goal.speed_mps == 0.0 {
+            reached = true;
+            break;
+        }
+        let st = out.trajectory.expect("plan").eval(now + 0.1);
+        let yaw = if st.velocity_mps.length() > 0.05 {
+            st.velocity_mps.y.atan2(st.velocity_mps.x)
+        } else {
+            robot.pose.yaw_rad
+        };
+        robot = RobotState {
+            pose: Pose2::new(st.position_m.x, st.position_m.y, yaw),
+            velocity_mps: st.velocity_mps,
+            acceleration_mps2: st.acceleration_mps2,
+        };
+        for c in robot_corners(&params, &robot.pose) {
+            assert!(
+                field.distance_and_gradient(c).0 > 0.0,
+                "touched a wall at {:?}",
+                robot.pose
+            );
+        }
+        let t = (k + 1) as f64 * 0.1;
+        let fp = swan_st_planner::cost::FootprintModel::new(&params);
+        let (d, _, _) = fp.disc_distance(
+            robot.pose.position(),
+            robot.pose.heading(),
+            people[0].predict(t),
+            0.3,
+        );
+        assert!(d > 0.0, "touched the pedestrian at {:?}", robot.pose);
+    }
+    assert!(reached, "final goal not reached: robot at {:?}", robot.pose);
+    assert!(
+        warm * 2 > replans,
+        "only {warm} of {replans} replans warm-started"
+    );
+}
