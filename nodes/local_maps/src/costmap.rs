@@ -89,8 +89,8 @@ impl RollingCostmap {
     }
 
     /// Sets (or removes) the prior map. Cells never observed, or decayed, take its values.
-    /// The caller checks the prior's frame and consistency.
-    pub fn set_prior(&mut self, prior: Option<GridMap<i8>>) {
+    /// The caller ([`crate::LocalMapsState::set_prior_map`]) checks its frame and consistency.
+    pub(crate) fn set_prior(&mut self, prior: Option<GridMap<i8>>) {
         self.prior = prior;
         if !self.initialised {
             return;

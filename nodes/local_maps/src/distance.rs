@@ -123,7 +123,8 @@ impl SignedDistanceField {
             } else {
                 s.sq_out[i].sqrt() * res - half
             };
-            self.dist_m[i] = d.clamp(-far_distance_m, far_distance_m);
+            // max/min rather than clamp: a caller's bad `far_distance_m` must not panic.
+            self.dist_m[i] = d.max(-far_distance_m).min(far_distance_m);
         }
     }
 
@@ -418,6 +419,14 @@ mod tests {
             f.distance_and_gradient(DVec2::new(f64::NAN, 2.1)),
             (7.5, DVec2::ZERO)
         );
+    }
+
+    #[test]
+    fn bad_far_distance_does_not_panic() {
+        for far in [f64::NAN, -1.0, f64::INFINITY] {
+            let f = SignedDistanceField::compute(&grid(4, 4, &[(1, 1)]), 65, far);
+            let _ = f.distance_and_gradient(DVec2::new(-0.85, 2.15));
+        }
     }
 
     #[test]

@@ -255,7 +255,7 @@ fn draw_trajectory(
     let mut samples = 1;
     // Each sample time is computed from `t_start`, not accumulated, so the loop ends even
     // where `t_start` is so large that adding `dt` would not change it; the cap is a backstop.
-    let max_samples = (params.trajectory_horizon_s / dt).ceil().min(1e6) as usize + 2;
+    let max_samples = (params.trajectory_horizon_s / dt).ceil().min(1e5) as usize + 2;
     let mut k = 1usize;
     while k < max_samples {
         let t = t_start + k as f64 * dt;
@@ -292,9 +292,11 @@ fn draw_people(
             continue;
         }
         let r = if person.radius_m.is_finite() {
+            // max/min rather than clamp: unvalidated params (min > max) must not panic.
             person
                 .radius_m
-                .clamp(params.min_person_radius_m, params.max_person_radius_m)
+                .max(params.min_person_radius_m)
+                .min(params.max_person_radius_m)
         } else {
             params.default_person_radius_m
         };

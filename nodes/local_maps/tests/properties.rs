@@ -155,7 +155,22 @@ proptest! {
         coeffs in proptest::collection::vec(any::<f64>(), 12),
         duration in any::<f64>(), start_ns in any::<i64>(), now_ns in any::<i64>(),
         res in any::<f64>(), w in 0usize..30, h in 0usize..30, with_traj in any::<bool>(),
+        obs in (any::<f64>(), any::<f64>(), any::<f64>(), any::<f64>(), any::<f64>(), any::<bool>()),
     ) {
+        // Training may hand the encoder unvalidated params: half the cases use arbitrary ones.
+        let params = if obs.5 {
+            ObsParams {
+                prediction_horizon_s: obs.0,
+                min_person_radius_m: obs.1,
+                max_person_radius_m: obs.2,
+                trajectory_horizon_s: obs.3,
+                trajectory_sample_dt_s: obs.4,
+                max_person_speed_mps: obs.0 * 0.5,
+                ..ObsParams::default()
+            }
+        } else {
+            ObsParams::default()
+        };
         let ppl: Vec<Person> = people.iter().map(|&(x, y, vx, vy, r, rel)| Person {
             id: 1, position_m: DVec2::new(x, y), velocity_mps: DVec2::new(vx, vy), radius_m: r, reliability: rel,
         }).collect();
@@ -165,7 +180,7 @@ proptest! {
         }
         let tr = PolyTrajectory { start_time: Time::from_nanos(start_ns), pieces: vec![PolyPiece { duration_s: duration, coeffs: c }] };
         let g = GridMap::new("odom", DVec2::new(pose.1, pose.0), res, w, h, OCCUPIED);
-        let out = encode_observation(&ObsParams::default(), Time::from_nanos(now_ns),
+        let out = encode_observation(&params, Time::from_nanos(now_ns),
             Pose2::new(pose.0, pose.1, pose.2), &g, &ppl, with_traj.then_some(&tr));
         if let Ok((m, _)) = out {
             for map in [&m.static_map, &m.people_map] {
