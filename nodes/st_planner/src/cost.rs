@@ -850,6 +850,33 @@ mod tests {
         );
     }
 
+    /// The curvature part of `J_f` alone (speed and acceleration thresholds out of reach) on a
+    /// tight turn: its gradient matches too.
+    #[test]
+    fn gradient_curvature_alone() {
+        let mut s = scene(0.0);
+        s.params.v_th_mps = 10.0;
+        s.params.a_th_mps2 = 10.0;
+        s.head.velocity_mps = DVec2::new(0.5, 0.0);
+        s.tail = BoundaryState {
+            position_m: DVec2::new(0.0, 1.6),
+            velocity_mps: DVec2::new(-0.5, 0.0),
+            acceleration_mps2: DVec2::ZERO,
+        };
+        s.waypoints = vec![
+            DVec2::new(0.6, 0.2),
+            DVec2::new(0.9, 0.8),
+            DVec2::new(0.6, 1.4),
+        ];
+        s.durations = vec![1.1, 0.9, 1.0, 1.2];
+        check_gradient_in(
+            s,
+            only(|m| m.feasibility = true),
+            PlannerWeights::default(),
+            true,
+        );
+    }
+
     #[test]
     fn curvature_is_penalised_in_feasibility() {
         // A tight turn at walking speed exceeds the steering limit only through curvature.

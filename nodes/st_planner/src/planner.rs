@@ -26,8 +26,10 @@ impl RobotState {
     }
 }
 
-/// A local goal: where the trajectory ends. With a heading, it passes the goal at
-/// `speed_mps` along it (a goal taken along a global path); otherwise it stops there.
+/// A local goal: where the trajectory ends. With a heading and `speed_mps > 0`, it passes the
+/// goal at that speed along the heading (a goal taken along a global path); otherwise it stops
+/// there, and the final heading is the approach direction (a stop has no flat-output heading).
+/// The planner plans forward motion only.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Goal {
     pub position_m: DVec2,
