@@ -377,7 +377,11 @@ impl Node {
                             log::info!("/clock jumped back to {:.3} s", t.as_secs_f64());
                         }
                     }
-                    Err(e) => log::warn!("{e}"),
+                    Err(e) => {
+                        log::warn!("{e}");
+                        // A reader that keeps failing must not turn this task into a busy loop.
+                        tokio::time::sleep(Duration::from_millis(10)).await;
+                    }
                 }
             }
         }))

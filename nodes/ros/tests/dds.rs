@@ -60,6 +60,11 @@ const CASES: &[Case] = &[
         needs_python: false,
     },
     Case {
+        name: "ros_domain_id_separates_nodes",
+        run: domains_are_separate,
+        needs_python: false,
+    },
+    Case {
         name: "bad_domain_id_is_a_clear_error",
         run: bad_domain_id,
         needs_python: false,
@@ -72,6 +77,11 @@ const CASES: &[Case] = &[
     Case {
         name: "interop_laserscan_cyclone_to_swan",
         run: || cyclone_to_swan::<LaserScan>("laserscan", "/scan"),
+        needs_python: true,
+    },
+    Case {
+        name: "malformed_samples_from_cyclone_are_errors_not_crashes",
+        run: malformed_from_cyclone,
         needs_python: true,
     },
     Case {
@@ -823,6 +833,52 @@ fn two_hosts() -> CaseResult {
     Ok(())
 }
 
+fn domains_are_separate() -> CaseResult {
+    let mine = std::env::var("ROS_DOMAIN_ID").map_err(|_| "netns-run.sh sets ROS_DOMAIN_ID")?;
+    let mine: u16 = mine.parse().map_err(|e| format!("ROS_DOMAIN_ID: {e}"))?;
+    let other = (mine + 1).to_string();
+    let talker_bin = bin("swan_talker");
+    let mut talker = Proc::spawn(
+        Path::new("env"),
+        &[
+            &format!("ROS_DOMAIN_ID={other}"),
+            &talker_bin.to_string_lossy(),
+        ],
+    )?;
+    let echo_bin = bin("swan_echo").to_string_lossy().into_owned();
+    let echo_args = [
+        "/scan",
+        "sensor_msgs/LaserScan",
+        "--count",
+        "1",
+        "--timeout-s",
+    ];
+    // Same machine, same topic, another domain: nothing arrives.
+    let mut deaf = Proc::spawn(Path::new(&echo_bin), &[&echo_args[..], &["4"]].concat())?;
+    let s = deaf.wait(Duration::from_secs(15))?;
+    if s.success() || !stamps(&deaf.out_seen).is_empty() {
+        return Err(format!(
+            "heard domain {other} from domain {mine}\n{}",
+            deaf.report()
+        ));
+    }
+    // The talker's own domain hears it.
+    let t = timeout_arg();
+    let mut echo = Proc::spawn(
+        Path::new("env"),
+        &[
+            &[format!("ROS_DOMAIN_ID={other}").as_str(), echo_bin.as_str()][..],
+            &echo_args[..],
+            &[t.as_str()],
+        ]
+        .concat(),
+    )?;
+    let s = echo.wait(WAIT + Duration::from_secs(10))?;
+    expect_success(&mut echo, s)?;
+    let s = talker.interrupt()?;
+    expect_success(&mut talker, s)
+}
+
 fn bad_domain_id() -> CaseResult {
     let out = Command::new(bin("swan_talker"))
         .env("ROS_DOMAIN_ID", "999")
@@ -1001,19 +1057,48 @@ fn swan_to_cyclone<M: RosMessage + PartialEq>(
 }
 
 fn cyclone_to_swan<M: RosMessage + PartialEq>(ty: &str, topic: &str) -> CaseResult {
+    cyclone_to_swan_with::<M>("pub", ty, topic).map(|_| ())
+}
+
+/// Samples that claim to be LaserScans but end where a 4e9-element `ranges` should start:
+/// each must be a `RecvError` (no panic, no 16 GB allocation), and the valid scans after
+/// them must still arrive intact.
+fn malformed_from_cyclone() -> CaseResult {
+    let errors = cyclone_to_swan_with::<LaserScan>("pub-malformed-first", "laserscan", "/scan")?;
+    if errors.is_empty()
+        || !errors
+            .iter()
+            .all(|e| e.contains("/scan") && e.contains("deserializ"))
+    {
+        return Err(format!(
+            "want the malformed samples reported as decode errors on /scan: {errors:?}"
+        ));
+    }
+    Ok(())
+}
+
+/// Receives `COUNT` samples from the Cyclone peer in `role`; returns the errors reported on
+/// the way (bad samples).
+fn cyclone_to_swan_with<M: RosMessage + PartialEq>(
+    role: &str,
+    ty: &str,
+    topic: &str,
+) -> Result<Vec<String>, String> {
     let rt = runtime()?;
     let result = rt.block_on(async {
         let node = swan_node("interop_sub")?;
         let sub = node
             .subscription::<M>(topic, Qos::reliable())
             .map_err(|e| e.to_string())?;
-        let mut publisher = peer("pub", ty, topic, COUNT)?;
+        let mut publisher = peer(role, ty, topic, COUNT)?;
         let mut got = Vec::new();
+        let mut errors = Vec::new();
         let deadline = tokio::time::Instant::now() + WAIT;
         while got.len() < COUNT {
             match tokio::time::timeout_at(deadline, sub.recv()).await {
                 Ok(Ok(r)) => got.push(r.msg),
-                Ok(Err(e)) => return Err(format!("{e}\n{}", publisher.report())),
+                Ok(Err(e)) if role == "pub" => return Err(format!("{e}\n{}", publisher.report())),
+                Ok(Err(e)) => errors.push(e.to_string()),
                 Err(_) => {
                     return Err(format!(
                         "received {} of {COUNT}\n{}",
@@ -1036,7 +1121,7 @@ fn cyclone_to_swan<M: RosMessage + PartialEq>(ty: &str, topic: &str) -> CaseResu
                 "Swan received samples that differ from what Cyclone sent:\n{got:?}\nvs\n{sent:?}"
             ));
         }
-        Ok(())
+        Ok(errors)
     });
     rt.shutdown_timeout(Duration::from_secs(2));
     result

@@ -278,7 +278,11 @@ async fn echo<M: RosMessage + Summary>(node: &Node, o: &Options) -> anyhow::Resu
                     return Ok(());
                 }
             }
-            Err(e) => log::warn!("{e}"),
+            Err(e) => {
+                log::warn!("{e}");
+                // A reader that keeps failing must not become a busy loop.
+                tokio::time::sleep(Duration::from_millis(10)).await;
+            }
         }
     }
 }

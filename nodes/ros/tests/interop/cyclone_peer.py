@@ -7,6 +7,8 @@
     cyclone_peer.py pub TYPE --topic /scan --count N [--timeout-s S]
         Waits for a matched reader, publishes N deterministic samples and prints each as
         `sent <hex>`, then waits for the readers to acknowledge them.
+    cyclone_peer.py pub-malformed-first laserscan --topic /scan --count N
+        The same, after 3 malformed samples of the same type name from a second participant.
 
 TYPE is `laserscan` (sensor_msgs/msg/LaserScan) or `weights` (swan_msgs/msg/PlannerWeights).
 Both sides use reliable, volatile, keep-last-16 QoS. Exit status: 0 done, 1 timeout or error.
@@ -48,7 +50,7 @@ from cyclonedds.core import Policy, Qos  # noqa: E402
 from cyclonedds.domain import DomainParticipant  # noqa: E402
 from cyclonedds.idl import IdlStruct  # noqa: E402
 from cyclonedds.idl.annotations import final  # noqa: E402
-from cyclonedds.idl.types import float32, float64, int32, sequence, uint8, uint32  # noqa: E402
+from cyclonedds.idl.types import array, float32, float64, int32, sequence, uint8, uint32  # noqa: E402
 from cyclonedds.pub import DataWriter  # noqa: E402
 from cyclonedds.sub import DataReader  # noqa: E402
 from cyclonedds.topic import Topic  # noqa: E402
@@ -130,12 +132,31 @@ def make_weights(i: int) -> PlannerWeights:
     )
 
 
+@final
+@dataclass
+class BadLaserScan(IdlStruct, typename="sensor_msgs::msg::dds_::LaserScan_"):
+    """Claims to be a LaserScan: a header, then bytes that a LaserScan reader takes as seven
+    zero floats and a `ranges` length of about 4e9, with no data behind it. A reader must
+    reject it without a huge allocation. (With the 10-byte frame id below the header ends at
+    offset 22; the reader pads to 24, so the length sits in the junk's last 4 bytes.)"""
+
+    header: Header
+    junk: array[uint8, 34]
+
+
+def make_bad(i: int) -> BadLaserScan:
+    return BadLaserScan(
+        header=Header(stamp=Time(sec=i, nanosec=0), frame_id="malformed"),
+        junk=[0] * 30 + [0xF0, 0xFF, 0xFF, 0xFF],
+    )
+
+
 TYPES = {"laserscan": (LaserScan, make_laserscan), "weights": (PlannerWeights, make_weights)}
 
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("role", choices=["pub", "sub"])
+    ap.add_argument("role", choices=["pub", "sub", "pub-malformed-first"])
     ap.add_argument("type", choices=sorted(TYPES))
     ap.add_argument("--topic", required=True, help="ROS topic name, e.g. /scan")
     ap.add_argument("--count", type=int, default=5)
@@ -166,14 +187,32 @@ def main() -> int:
             time.sleep(0.005)
         return 0
 
-    writer = DataWriter(dp, topic, qos=qos)
-    while writer.get_publication_matched_status().current_count < 1:
-        if time.monotonic() > deadline:
-            print(f"timeout: no reader matched on {a.topic}", file=sys.stderr)
+    def matched(w: DataWriter) -> bool:
+        while w.get_publication_matched_status().current_count < 1:
+            if time.monotonic() > deadline:
+                print(f"timeout: no reader matched on {a.topic}", file=sys.stderr)
+                return False
+            time.sleep(0.01)
+        # The reader has matched us; give its side of discovery a moment to match us back.
+        time.sleep(0.2)
+        return True
+
+    if a.role == "pub-malformed-first":
+        if a.type != "laserscan":
+            ap.error("malformed samples exist for laserscan only")
+        # A second participant: one participant cannot hold two types under one topic name.
+        bad_dp = DomainParticipant(domain)
+        bad_writer = DataWriter(bad_dp, Topic(bad_dp, "rt" + a.topic, BadLaserScan), qos=qos)
+        if not matched(bad_writer):
             return 1
-        time.sleep(0.01)
-    # The reader has matched us; give its side of discovery a moment to match us back.
-    time.sleep(0.2)
+        for i in range(3):
+            bad_writer.write(make_bad(i))
+            time.sleep(0.02)
+        bad_writer.wait_for_acks(duration(seconds=max(0.1, deadline - time.monotonic())))
+
+    writer = DataWriter(dp, topic, qos=qos)
+    if not matched(writer):
+        return 1
     for i in range(a.count):
         msg = make(i)
         writer.write(msg)
