@@ -25,12 +25,8 @@
 //! 0.5 s (what a tracker can measure). The first 2 s are not scored (tracks are being born).
 
 use anyhow::{Context, Result, bail};
-use std::collections::{HashMap, VecDeque};
-use swan_common::{DVec2, Time};
-use swan_leg_tracker::metrics::{Frame, Hypothesis, MotAccumulator, RegionMetrics, TruthPerson};
-use swan_leg_tracker::{LegTrackerParams, State, update};
-use swan_sim::crowd::CrowdParams;
-use swan_sim::lidar::{BeamLabel, LidarParams};
+use swan_leg_tracker::LegTrackerParams;
+use swan_leg_tracker::metrics::RegionMetrics;
 
 #[path = "support/simrun.rs"]
 mod simrun;
@@ -99,107 +95,22 @@ fn main() -> Result<()> {
     let args = parse_args()?;
     let params = with_overrides(&args.overrides)?;
     for scene in &args.scenes {
-        let mut acc = MotAccumulator::standard();
-        let mut acc_smooth = MotAccumulator::standard();
-        let mut total_time_us = 0u128;
-        let mut updates = 0u64;
+        let mut scores = simrun::Scores::default();
         let mut time_offset = 0.0;
         for run_i in 0..args.runs {
             let world = simrun::load_scene(scene)?;
-            let lidars = vec![LidarParams::default_front(), LidarParams::default_rear()];
-            let mounts: Vec<_> = lidars
-                .iter()
-                .map(|l| (l.frame_id.clone(), l.mount_pose()))
-                .collect();
-            let mut run = simrun::SimRun::new(
+            simrun::evaluate_run(
+                &params,
                 world,
-                CrowdParams::default(),
-                lidars,
-                0.8,
                 args.seed + run_i,
-            );
-            let mut state = State::new(&params)?;
-            for (f, m) in &mounts {
-                state.set_lidar_mount(f, *m);
-            }
-            let mut hits: HashMap<String, HashMap<u64, usize>> = HashMap::new();
-            let mut history: HashMap<u64, VecDeque<(f64, DVec2)>> = HashMap::new();
-            while run.t_s < args.seconds {
-                let scans = run.step();
-                let t = Time::from_secs_f64(run.t_s);
-                state.push_odometry(&params, t, run.robot);
-                for ls in scans {
-                    let mut per_person = HashMap::new();
-                    for l in &ls.labels {
-                        if let BeamLabel::Leg { person_id, .. } = l {
-                            *per_person.entry(*person_id).or_insert(0usize) += 1;
-                        }
-                    }
-                    let frame_id = ls.scan.frame_id.clone();
-                    hits.insert(frame_id.clone(), per_person);
-                    let t0 = std::time::Instant::now();
-                    let out = update(&params, &mut state, std::slice::from_ref(&ls.scan));
-                    total_time_us += t0.elapsed().as_micros();
-                    updates += 1;
-                    if frame_id != "laser_front" || run.t_s < 2.0 {
-                        continue;
-                    }
-                    let age: HashMap<u64, f64> =
-                        out.tracks.iter().map(|t| (t.id, t.age_s)).collect();
-                    for p in &run.crowd.people {
-                        let h = history.entry(p.id).or_default();
-                        h.push_back((run.t_s, p.position_m));
-                        while h.len() > 6 {
-                            h.pop_front();
-                        }
-                    }
-                    let truth: Vec<TruthPerson> = run
-                        .crowd
-                        .people
-                        .iter()
-                        .map(|p| {
-                            let seen: usize = hits
-                                .values()
-                                .map(|h| h.get(&p.id).copied().unwrap_or(0))
-                                .sum();
-                            TruthPerson {
-                                id: p.id,
-                                position_m: p.position_m,
-                                velocity_mps: p.velocity_mps,
-                                visible: seen >= 3,
-                            }
-                        })
-                        .collect();
-                    let hypotheses = out
-                        .people
-                        .iter()
-                        .map(|p| Hypothesis {
-                            // Identities must not collide across runs.
-                            id: p.id + 1_000_000 * run_i,
-                            position_m: p.position_m,
-                            velocity_mps: p.velocity_mps,
-                            age_s: age.get(&p.id).copied().unwrap_or(0.0),
-                        })
-                        .collect();
-                    let mut frame = Frame {
-                        time_s: time_offset + run.t_s,
-                        robot_m: run.robot.position(),
-                        truth: truth_with_run(truth, run_i),
-                        hypotheses,
-                    };
-                    acc.add_frame(&frame);
-                    for (p, ped) in frame.truth.iter_mut().zip(&run.crowd.people) {
-                        if let Some(h) = history.get(&ped.id).filter(|h| h.len() == 6) {
-                            let ((t0, p0), (t1, p1)) = (h[0], h[5]);
-                            p.velocity_mps = (p1 - p0) / (t1 - t0);
-                        }
-                    }
-                    acc_smooth.add_frame(&frame);
-                }
-            }
+                args.seconds,
+                run_i,
+                time_offset,
+                &mut scores,
+            )?;
             time_offset += args.seconds + 1.0;
         }
-        let s = acc.summary();
+        let s = scores.acc.summary();
         let name = std::path::Path::new(scene)
             .file_stem()
             .map_or(scene.clone(), |s| s.to_string_lossy().into_owned());
@@ -208,12 +119,12 @@ fn main() -> Result<()> {
             args.runs,
             args.seconds,
             s.frames,
-            total_time_us as f64 / updates.max(1) as f64
+            scores.update_us as f64 / scores.updates.max(1) as f64
         );
         print_region("<=5m", &s.near);
         print_region(">5m", &s.far);
         print_region("all", &s.all);
-        let v = acc_smooth.summary();
+        let v = scores.acc_smooth.summary();
         println!(
             "  velocity error against 0.5 s displacement: <=5m {:.3} m/s, >5m {:.3} m/s, all {:.3} m/s",
             v.near.velocity_error_mps, v.far.velocity_error_mps, v.all.velocity_error_mps
@@ -239,11 +150,4 @@ fn with_overrides(overrides: &[(String, String)]) -> Result<LegTrackerParams> {
     p.validate()
         .map_err(|e| anyhow::anyhow!("{} = {}: allowed {}", e.key, e.value, e.allowed))?;
     Ok(p)
-}
-
-fn truth_with_run(mut t: Vec<TruthPerson>, run: u64) -> Vec<TruthPerson> {
-    for p in &mut t {
-        p.id += 1_000_000 * run;
-    }
-    t
 }

@@ -6,10 +6,14 @@
 
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
+use std::collections::{HashMap, VecDeque};
 use std::f64::consts::PI;
 use std::path::Path;
 use swan_common::{DVec2, Footprint, Pose2, Time};
+use swan_leg_tracker::metrics::{Frame, Hypothesis, MotAccumulator, TruthPerson};
+use swan_leg_tracker::{LegTrackerParams, State, update};
 use swan_sim::crowd::{self, CrowdParams, CrowdState, RobotObstacle};
+use swan_sim::geom::Segment;
 use swan_sim::lidar::{BeamLabel as SimLabel, LabelledScan, Lidar, LidarParams};
 use swan_sim::world::{
     BoxSpec, ObstacleSpec, PedestrianSpec, RobotTaskSpec, RouteMode, SceneFile, WallSpec, World,
@@ -239,6 +243,27 @@ pub fn footprint() -> Footprint {
     swan_sim::robot::RobotParams::default().footprint
 }
 
+/// A path from `a` to `b` clear of static geometry: straight if possible, else through one
+/// via point (the midpoint, the scene's centre or a pedestrian route point, which the scene
+/// check keeps clear), else straight anyway.
+fn robot_path(world: &World, a: DVec2, b: DVec2) -> Vec<DVec2> {
+    let clear = |p: DVec2, q: DVec2| world.first_crossing(&Segment::new(p, q)).is_none();
+    if clear(a, b) {
+        return vec![a, b];
+    }
+    let centre = 0.5 * (world.bounds_min + world.bounds_max);
+    let mut via = vec![0.5 * (a + b), centre];
+    via.extend(world.routes.iter().flat_map(|r| r.points.iter().copied()));
+    via.sort_by(|p, q| {
+        let (dp, dq) = (p.distance(a) + p.distance(b), q.distance(a) + q.distance(b));
+        dp.total_cmp(&dq)
+    });
+    match via.into_iter().find(|&v| clear(a, v) && clear(v, b)) {
+        Some(v) => vec![a, v, b],
+        None => vec![a, b],
+    }
+}
+
 /// A running simulation: crowd, lidars, and a robot shuttling between a start and a goal.
 pub struct SimRun {
     pub world: World,
@@ -247,8 +272,10 @@ pub struct SimRun {
     pub lidars: Vec<Lidar>,
     pub robot: Pose2,
     pub speed_mps: f64,
-    start: DVec2,
-    goal: DVec2,
+    /// Way points from the start to the goal; the robot drives them forth and back.
+    path: Vec<DVec2>,
+    next_point: usize,
+    forward: bool,
     footprint: Footprint,
     pub rng: ChaCha8Rng,
     pub t_s: f64,
@@ -282,7 +309,8 @@ impl SimRun {
         } else {
             far[rng.random_range(0..far.len())]
         };
-        let d = goal - start_pose.position();
+        let path = robot_path(&world, start_pose.position(), goal);
+        let d = path[1] - path[0];
         let robot = Pose2::new(start_pose.x_m, start_pose.y_m, d.y.atan2(d.x));
         let crowd = CrowdState::spawn(&crowd_params, &world, seed, &[robot.position()]);
         let n = lidars.len();
@@ -294,8 +322,9 @@ impl SimRun {
             lidars: lidars.into_iter().map(Lidar::new).collect(),
             robot,
             speed_mps,
-            start: start_pose.position(),
-            goal,
+            path,
+            next_point: 1,
+            forward: true,
             footprint: footprint(),
             rng,
             t_s: 0.0,
@@ -318,11 +347,21 @@ impl SimRun {
             }),
             dt,
         );
-        // Drive straight to the goal, then back: odometry is exact here, so tracking errors
+        // Drive the path to the goal, then back: odometry is exact here, so tracking errors
         // are the tracker's own.
-        let to_goal = self.goal - self.robot.position();
+        let to_goal = self.path[self.next_point] - self.robot.position();
         if to_goal.length() < 0.3 {
-            std::mem::swap(&mut self.start, &mut self.goal);
+            let last = self.path.len() - 1;
+            if self.forward && self.next_point == last {
+                self.forward = false;
+            } else if !self.forward && self.next_point == 0 {
+                self.forward = true;
+            }
+            self.next_point = if self.forward {
+                self.next_point + 1
+            } else {
+                self.next_point - 1
+            };
         } else {
             let dir = to_goal / to_goal.length();
             let p = self.robot.position() + dir * self.speed_mps * dt;
@@ -345,4 +384,128 @@ impl SimRun {
         }
         out
     }
+}
+
+/// Accumulated scores of evaluation runs.
+pub struct Scores {
+    /// Against the simulator's instantaneous velocities.
+    pub acc: MotAccumulator,
+    /// The same matches, velocities against each person's displacement over 0.5 s.
+    pub acc_smooth: MotAccumulator,
+    pub update_us: u128,
+    pub updates: u64,
+}
+
+impl Default for Scores {
+    fn default() -> Self {
+        Self {
+            acc: MotAccumulator::standard(),
+            acc_smooth: MotAccumulator::standard(),
+            update_us: 0,
+            updates: 0,
+        }
+    }
+}
+
+/// One evaluation run: the robot drives at 0.8 m/s through `world` with the two default
+/// lidars; every scan goes to the tracker as it arrives, and at every front scan after the
+/// first 2 s the confirmed people are scored. A person hit by fewer than 3 beams in the
+/// latest scans of both lidars is not visible (neither a miss nor, if tracked, a false
+/// positive). `run_i` keeps identities of different runs apart; `time_offset_s` places the
+/// run after the previous ones on the scoring clock.
+pub fn evaluate_run(
+    params: &LegTrackerParams,
+    world: World,
+    seed: u64,
+    seconds: f64,
+    run_i: u64,
+    time_offset_s: f64,
+    scores: &mut Scores,
+) -> anyhow::Result<()> {
+    let ids = 1_000_000 * run_i;
+    let lidars = vec![LidarParams::default_front(), LidarParams::default_rear()];
+    let mounts: Vec<_> = lidars
+        .iter()
+        .map(|l| (l.frame_id.clone(), l.mount_pose()))
+        .collect();
+    let mut run = SimRun::new(world, CrowdParams::default(), lidars, 0.8, seed);
+    let mut state = State::new(&params)?;
+    for (f, m) in &mounts {
+        state.set_lidar_mount(f, *m);
+    }
+    let mut hits: HashMap<String, HashMap<u64, usize>> = HashMap::new();
+    let mut history: HashMap<u64, VecDeque<(f64, DVec2)>> = HashMap::new();
+    while run.t_s < seconds {
+        let scans = run.step();
+        let t = Time::from_secs_f64(run.t_s);
+        state.push_odometry(&params, t, run.robot);
+        for ls in scans {
+            let mut per_person = HashMap::new();
+            for &l in &ls.labels {
+                if let SimLabel::Leg { person_id, .. } = l {
+                    *per_person.entry(person_id).or_insert(0usize) += 1;
+                }
+            }
+            let frame_id = ls.scan.frame_id.clone();
+            hits.insert(frame_id.clone(), per_person);
+            let t0 = std::time::Instant::now();
+            let out = update(&params, &mut state, std::slice::from_ref(&ls.scan));
+            scores.update_us += t0.elapsed().as_micros();
+            scores.updates += 1;
+            if frame_id != "laser_front" || run.t_s < 2.0 {
+                continue;
+            }
+            let age: HashMap<u64, f64> = out.tracks.iter().map(|t| (t.id, t.age_s)).collect();
+            for p in &run.crowd.people {
+                let h = history.entry(p.id).or_default();
+                h.push_back((run.t_s, p.position_m));
+                while h.len() > 6 {
+                    h.pop_front();
+                }
+            }
+            let truth: Vec<TruthPerson> = run
+                .crowd
+                .people
+                .iter()
+                .map(|p| {
+                    let seen: usize = hits
+                        .values()
+                        .map(|h| h.get(&p.id).copied().unwrap_or(0))
+                        .sum();
+                    TruthPerson {
+                        id: p.id + ids,
+                        position_m: p.position_m,
+                        velocity_mps: p.velocity_mps,
+                        visible: seen >= 3,
+                    }
+                })
+                .collect();
+            let hypotheses = out
+                .people
+                .iter()
+                .map(|p| Hypothesis {
+                    // Identities must not collide across runs.
+                    id: p.id + ids,
+                    position_m: p.position_m,
+                    velocity_mps: p.velocity_mps,
+                    age_s: age.get(&p.id).copied().unwrap_or(0.0),
+                })
+                .collect();
+            let mut frame = Frame {
+                time_s: time_offset_s + run.t_s,
+                robot_m: run.robot.position(),
+                truth: truth,
+                hypotheses,
+            };
+            scores.acc.add_frame(&frame);
+            for (p, ped) in frame.truth.iter_mut().zip(&run.crowd.people) {
+                if let Some(h) = history.get(&ped.id).filter(|h| h.len() == 6) {
+                    let ((t0, p0), (t1, p1)) = (h[0], h[5]);
+                    p.velocity_mps = (p1 - p0) / (t1 - t0);
+                }
+            }
+            scores.acc_smooth.add_frame(&frame);
+        }
+    }
+    Ok(())
 }
