@@ -32,6 +32,9 @@ pub struct FrontEndPath {
     pub points: Vec<DVec2>,
     /// Whether the path ends at the requested goal (false: the nearest reachable free cell).
     pub reached_goal: bool,
+    /// The goal lies outside the grid and the path reached the free border cell nearest to
+    /// it: beyond the grid nothing is known, so the caller may continue straight to the goal.
+    pub exits_toward_goal: bool,
     /// Expanded A* nodes (a cost measure).
     pub expansions: usize,
 }
@@ -191,11 +194,13 @@ pub fn plan_path(
     let hi = grid.origin_m + grid.extent_m() - DVec2::splat(0.5 * res);
     let clamped = goal.clamp(lo, hi);
     let mut goal_exact = clamped == goal;
+    let mut outside = !goal_exact;
     let (mut gx, mut gy) = grid
         .cell_of(clamped)
         .unwrap_or((grid.width - 1, grid.height - 1));
     if occ.blocked(gx as i32, gy as i32) {
         goal_exact = false;
+        outside = false;
         if let Some((x, y)) = nearest_free(&mut occ, gx, gy, (sx, sy)) {
             gx = x;
             gy = y;
@@ -306,6 +311,7 @@ pub fn plan_path(
         .collect();
     raw[0] = start;
     let reached_goal = found && goal_exact;
+    let exits_toward_goal = found && outside;
     if found && let Some(last) = raw.last_mut() {
         *last = target;
     }
@@ -316,6 +322,7 @@ pub fn plan_path(
     Ok(FrontEndPath {
         points,
         reached_goal,
+        exits_toward_goal,
         expansions,
     })
 }
@@ -538,7 +545,7 @@ mod tests {
             DVec2::new(-30.0, 0.0),
         )
         .expect("plans");
-        assert!(!p.reached_goal);
+        assert!(!p.reached_goal && p.exits_toward_goal);
         assert!(p.points.last().expect("non-empty").x < -4.8);
         assert!(matches!(
             plan_path(&params(), &grid, DVec2::new(30.0, 0.0), DVec2::ZERO),

@@ -907,10 +907,11 @@ impl Planner {
         if let Some(grid) = input.costmap {
             match front_end::plan_path(params, grid, start, goal.position_m) {
                 Ok(path) => {
-                    status.front_end_reached_goal = Some(path.reached_goal);
+                    status.front_end_reached_goal =
+                        Some(path.reached_goal || path.exits_toward_goal);
                     let mut pts = path.points;
                     if let Some(&end) = pts.last() {
-                        if path.reached_goal {
+                        if path.reached_goal || path.exits_toward_goal {
                             if (end - goal.position_m).length() > 1e-9 {
                                 pts.push(goal.position_m);
                             }

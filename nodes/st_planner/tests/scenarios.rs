@@ -717,3 +717,27 @@ fn sliding_local_goal_along_a_path() {
         "only {warm} of {replans} replans warm-started"
     );
 }
+
+/// A local goal beyond the costmap's edge: the front end leaves the map toward it and the
+/// plan ends at the goal (nothing is known out there), instead of stopping at the edge.
+#[test]
+fn goal_outside_the_costmap_is_planned_to() {
+    let params = StPlannerParams::default();
+    let world = World::new(
+        ShapeField::open().with_disc(DVec2::new(5.0, 0.0), 0.5),
+        vec![],
+    );
+    // The costmap spans x in [-3, 15]; the goal is 3 m beyond it.
+    let goal = Goal::stop_at(DVec2::new(18.0, 1.0));
+    let mut state = PlannerState::default();
+    let out = Planner::update(
+        &params,
+        &mut state,
+        world.input(Time::ZERO, robot_at(0.0, 0.0, 0.0, 0.5), Some(goal)),
+    );
+    assert!(out.status.success, "{:?}", out.status);
+    assert_eq!(out.status.front_end_reached_goal, Some(true));
+    let tr = out.trajectory.expect("plan");
+    assert!((tr.eval_rel(tr.duration_s()).position_m - goal.position_m).length() < 1e-6);
+    assert_plan_clear(&params, &world, &tr, DVec2::X);
+}
