@@ -844,4 +844,32 @@ robot:
             s.people[0].position_m
         );
     }
+
+    proptest::proptest! {
+        #![proptest_config(proptest::prelude::ProptestConfig::with_cases(12))]
+        /// Whatever the seed and the crowd's speed, in a crowded counter-flow corridor nobody
+        /// ever ends a step through or inside a wall, and bodies never overlap by more than 5 cm.
+        #[test]
+        fn nobody_leaves_the_corridor(seed in 0u64..1000, speed in 0.6..1.8f64) {
+            let mut peds = String::new();
+            for i in 0..8 {
+                let y = -1.0 + 0.28 * i as f64;
+                let (a, b) = if i % 2 == 0 { (-9.0, 9.0) } else { (9.0, -9.0) };
+                peds += &format!("  - route: [[{a}, {y}], [{b}, {y}]]\n    speed_mps: {speed}\n");
+            }
+            let w = corridor(&peds);
+            let p = CrowdParams { fluctuation_mps2: 1.0, ..quiet() };
+            let mut s = CrowdState::spawn(&p, &w, seed, &[]);
+            for _ in 0..400 {
+                update(&p, &w, &mut s, None, 0.02);
+                for (i, a) in s.people.iter().enumerate() {
+                    proptest::prop_assert!(a.position_m.y.abs() <= 1.5 - a.radius_m + 1e-9);
+                    for b in &s.people[i + 1..] {
+                        let d = (a.position_m - b.position_m).length();
+                        proptest::prop_assert!(d >= a.radius_m + b.radius_m - 0.05);
+                    }
+                }
+            }
+        }
+    }
 }

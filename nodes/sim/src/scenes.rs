@@ -46,4 +46,27 @@ mod tests {
         }
         assert!(builtin("nope").is_none());
     }
+
+    #[test]
+    fn every_scene_file_in_params_is_valid() {
+        // Guards files added to params/scenes/ later, not only the built-in four.
+        let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../params/scenes");
+        let fp = RobotParams::default().footprint;
+        let mut n = 0;
+        for entry in std::fs::read_dir(&dir).expect("params/scenes") {
+            let path = entry.expect("entry").path();
+            if path.extension().is_some_and(|e| e == "yaml") {
+                let w = World::load(&path).unwrap_or_else(|e| panic!("{e}"));
+                w.check_footprint(&fp, &path)
+                    .unwrap_or_else(|e| panic!("{e}"));
+                n += 1;
+            }
+        }
+        assert!(n >= 4);
+        let missing = World::load(&dir.join("missing.yaml")).expect_err("no such file");
+        assert!(
+            matches!(missing, SceneError::Io { .. })
+                && missing.to_string().contains("missing.yaml")
+        );
+    }
 }

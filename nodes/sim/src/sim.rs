@@ -367,6 +367,30 @@ impl Sim {
     /// Checks the parameters and that the robot fits at every start of the scene.
     pub fn new(params: SimParams, world: World) -> Result<Sim, SimError> {
         params.validate().map_err(SimError::Params)?;
+        // `World` fields are public, so a hand-built world may skip `from_spec`'s checks;
+        // these are the ones the step function relies on.
+        let bad = |entry: &str, message: &str| {
+            SimError::Scene(SceneError::Invalid {
+                path: world.name.clone().into(),
+                entry: entry.into(),
+                message: message.into(),
+            })
+        };
+        if world.starts.is_empty() {
+            return Err(bad("robot.starts", "needs at least one start"));
+        }
+        if world.goals.is_empty() {
+            return Err(bad("robot.goals", "needs at least one goal"));
+        }
+        if let Some(i) = world.routes.iter().position(|r| r.points.len() < 2) {
+            return Err(bad(
+                &format!("pedestrians[{i}].route"),
+                "needs at least 2 points",
+            ));
+        }
+        if world.segments.len() != world.segment_owner.len() {
+            return Err(bad("walls", "segments and their owners differ in number"));
+        }
         world.check_footprint(&params.robot.footprint, Path::new(&world.name))?;
         let div = |k: &str, r: f64| divider(k, r, params.physics_hz).map_err(SimError::Params);
         let contact_div = div("contact_hz", params.contact_hz)?;
