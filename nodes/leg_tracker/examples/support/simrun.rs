@@ -429,7 +429,7 @@ pub fn evaluate_run(
         .map(|l| (l.frame_id.clone(), l.mount_pose()))
         .collect();
     let mut run = SimRun::new(world, CrowdParams::default(), lidars, 0.8, seed);
-    let mut state = State::new(&params)?;
+    let mut state = State::new(params)?;
     for (f, m) in &mounts {
         state.set_lidar_mount(f, *m);
     }
@@ -438,7 +438,7 @@ pub fn evaluate_run(
     while run.t_s < seconds {
         let scans = run.step();
         let t = Time::from_secs_f64(run.t_s);
-        state.push_odometry(&params, t, run.robot);
+        state.push_odometry(params, t, run.robot);
         for ls in scans {
             let mut per_person = HashMap::new();
             for &l in &ls.labels {
@@ -449,7 +449,7 @@ pub fn evaluate_run(
             let frame_id = ls.scan.frame_id.clone();
             hits.insert(frame_id.clone(), per_person);
             let t0 = std::time::Instant::now();
-            let out = update(&params, &mut state, std::slice::from_ref(&ls.scan));
+            let out = update(params, &mut state, std::slice::from_ref(&ls.scan));
             scores.update_us += t0.elapsed().as_micros();
             scores.updates += 1;
             if frame_id != "laser_front" || run.t_s < 2.0 {
@@ -494,7 +494,7 @@ pub fn evaluate_run(
             let mut frame = Frame {
                 time_s: time_offset_s + run.t_s,
                 robot_m: run.robot.position(),
-                truth: truth,
+                truth,
                 hypotheses,
             };
             scores.acc.add_frame(&frame);
