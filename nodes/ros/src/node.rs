@@ -139,6 +139,14 @@ impl NodeBuilder {
             None => DdsConfig::from_env()?,
         };
         let namespace = self.args.namespace.clone().unwrap_or_else(|| "/".into());
+        let node_err = |message: String| RosError::Node {
+            name: self.name.clone(),
+            namespace: namespace.clone(),
+            message,
+        };
+        // Checked before any socket opens.
+        let node_name =
+            NodeName::new(&namespace, &self.name).map_err(|e| node_err(e.to_string()))?;
         let mut b = DomainParticipantBuilder::new(dds.domain_id);
         if let Some(addrs) = &dds.interfaces {
             b = b.with_only_networks(addrs.iter().copied());
@@ -153,13 +161,6 @@ impl NodeBuilder {
                 message: e.to_string(),
             }
         })?;
-        let node_err = |message: String| RosError::Node {
-            name: self.name.clone(),
-            namespace: namespace.clone(),
-            message,
-        };
-        let node_name =
-            NodeName::new(&namespace, &self.name).map_err(|e| node_err(e.to_string()))?;
         // Swan's params are loaded once at start and validated as a struct; ROS parameter
         // services would let values change behind the node's back, so they stay off.
         let options = NodeOptions::new()
@@ -637,5 +638,44 @@ impl<M: RosMessage> Subscription<M> {
         self.endpoint
             .wait("publishers", wanted, timeout, Endpoint::matched_writers)
             .await
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use swan_msgs::sensor_msgs::LaserScan;
+
+    /// Nodes hand publishers and subscriptions to spawned tasks; that needs both.
+    #[test]
+    fn handles_can_move_between_tasks() {
+        fn send_sync<T: Send + Sync>() {}
+        send_sync::<Node>();
+        send_sync::<Publisher<LaserScan>>();
+        send_sync::<Subscription<LaserScan>>();
+        send_sync::<Clock>();
+        send_sync::<Shutdown>();
+    }
+
+    #[test]
+    fn a_node_outside_a_runtime_is_an_error_not_a_panic() {
+        let r = Node::builder("n").dds(DdsConfig::loopback(0)).build();
+        assert!(matches!(r, Err(RosError::NoRuntime)), "{r:?}");
+    }
+
+    #[test]
+    fn bad_node_names_are_errors() {
+        let rt = tokio::runtime::Builder::new_current_thread()
+            .enable_all()
+            .build()
+            .expect("runtime");
+        // The name is checked before the participant exists: no traffic.
+        let r = rt.block_on(async {
+            Node::builder("9 bad name")
+                .dds(DdsConfig::loopback(231))
+                .build()
+        });
+        let e = r.expect_err("invalid name");
+        assert!(e.to_string().contains("9 bad name"), "{e}");
     }
 }
