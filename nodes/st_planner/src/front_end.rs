@@ -63,6 +63,9 @@ impl Ord for Node {
     }
 }
 
+/// Largest inflation radius in cells accepted (a 1 m half width at 4 mm resolution).
+const MAX_INFLATION_CELLS: f64 = 256.0;
+
 const UNSEEN: u8 = 0;
 const FREE: u8 = 1;
 const BLOCKED: u8 = 2;
@@ -171,6 +174,10 @@ pub fn plan_path(
         || grid.data.len() != grid.width * grid.height
         || grid.width * grid.height > u32::MAX as usize
         || !grid.origin_m.is_finite()
+        // The inflation kernel is (2r+1)^2 cells: a grid far finer than the robot is no costmap.
+        || (0.5 * params.footprint.width_m + params.front_end.inflation_margin_m)
+            / grid.resolution_m
+            > MAX_INFLATION_CELLS
     {
         return Err(FrontEndError::BadGrid {
             width: grid.width,
@@ -550,6 +557,12 @@ mod tests {
         assert!(matches!(
             plan_path(&params(), &grid, DVec2::new(30.0, 0.0), DVec2::ZERO),
             Err(FrontEndError::StartOutside { .. })
+        ));
+        let mut fine = grid.clone();
+        fine.resolution_m = 1e-6;
+        assert!(matches!(
+            plan_path(&params(), &fine, DVec2::ZERO, DVec2::ONE),
+            Err(FrontEndError::BadGrid { .. })
         ));
         let mut bad = grid.clone();
         bad.data.pop();

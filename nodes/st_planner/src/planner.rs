@@ -154,6 +154,7 @@ pub struct PlannerStatus {
     pub solver_stop: Option<LbfgsStop>,
     /// Term values of the adopted (or rejected) optimisation result.
     pub terms: CostTerms,
+    /// The weighted objective at the result; NaN when no optimisation ran this cycle.
     pub cost: f64,
     pub weights: PlannerWeights,
     pub goal_reached: bool,
@@ -437,6 +438,7 @@ pub struct Solution {
     pub waypoints: Vec<DVec2>,
     pub durations: Vec<f64>,
     pub terms: CostTerms,
+    /// The weighted objective at the result; NaN when no optimisation ran this cycle.
     pub cost: f64,
     pub stop: LbfgsStop,
     pub iterations: usize,
