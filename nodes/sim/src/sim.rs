@@ -134,6 +134,24 @@ impl NodeParams for SimParams {
         prefixed("odom", self.odom.check())?;
         prefixed("lidar_front", self.lidar_front.check())?;
         prefixed("lidar_rear", self.lidar_rear.check())?;
+        for (key, l) in [
+            ("lidar_front", &self.lidar_front),
+            ("lidar_rear", &self.lidar_rear),
+        ] {
+            // A lidar far off the footprint is almost always a footprint edited without its
+            // mounts (the defaults sit 5 cm inside the default footprint's corners).
+            let d = self
+                .robot
+                .footprint
+                .signed_distance(DVec2::new(l.mount_x_m, l.mount_y_m));
+            if d > 0.2 {
+                return Err(Violation::new(
+                    format!("{key}.mount_x_m"),
+                    format!("({}, {})", l.mount_x_m, l.mount_y_m),
+                    "a mount within 0.2 m of robot.footprint",
+                ));
+            }
+        }
         divider(
             "lidar_front.rate_hz",
             self.lidar_front.rate_hz,

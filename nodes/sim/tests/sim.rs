@@ -366,6 +366,12 @@ fn params_validate_and_load_from_a_ros_file() {
     let mut p = SimParams::default();
     p.robot.max_steer_rad = 2.0;
     assert_eq!(p.validate().expect_err("steer").key, "robot.max_steer_rad");
+    let mut p = SimParams::default();
+    p.robot.footprint.front_m = 0.3;
+    assert_eq!(
+        p.validate().expect_err("mount off the robot").key,
+        "lidar_front.mount_x_m"
+    );
     let dir = std::env::temp_dir().join(format!("swan-sim-params-{}", std::process::id()));
     std::fs::create_dir_all(&dir).expect("mkdir");
     let f: PathBuf = dir.join("sim.yaml");
