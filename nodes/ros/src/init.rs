@@ -131,7 +131,14 @@ pub fn init_from<P: NodeParams>(
         .clone()
         .unwrap_or_else(|| default_name.to_string());
     let namespace = ros_args.namespace.clone().unwrap_or_else(|| "/".into());
-    let level = crate::logger::parse_level(ros_args.log_level.as_deref(), &name)?;
+    let level = match crate::logger::parse_level(ros_args.log_level.as_deref(), &name) {
+        Ok(l) => l,
+        Err(e) if quiet_exit => {
+            let _ = writeln!(err, "bad ROS arguments: {e}");
+            return Ok(Startup::Exit(EXIT_BAD_PARAMS));
+        }
+        Err(e) => return Err(e.into()),
+    };
     let loaded = params::load::<P>(&name, &namespace, &ros_args.params_files, &ros_args.params);
     let fq = swan_common::ros_args::absolutise(&namespace, &name);
     if quiet_exit {
@@ -269,6 +276,9 @@ mod tests {
         let (r, _, err) = run(&["--check-params", "--ros-args", "--bogus"]);
         assert!(matches!(r, Ok(Startup::Exit(EXIT_BAD_PARAMS))));
         assert!(err.contains("--bogus"), "{err}");
+        let (r, _, err) = run(&["--check-params", "--ros-args", "--log-level", "loud"]);
+        assert!(matches!(r, Ok(Startup::Exit(EXIT_BAD_PARAMS))));
+        assert!(err.contains("loud"), "{err}");
     }
 
     #[test]
