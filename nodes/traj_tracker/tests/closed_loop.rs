@@ -343,3 +343,67 @@ fn obstacle_ahead_stops_the_robot_then_it_resumes_without_cutting_corners() {
     );
     assert_rate_limited(&params, &r);
 }
+
+fn reversing_params() -> TrajTrackerParams {
+    let mut p = TrajTrackerParams::default();
+    p.limits.min_speed_mps = -0.5;
+    p.reference.allow_reverse = true;
+    p
+}
+
+#[test]
+fn reverses_along_a_path_behind_the_robot() {
+    // The path runs along -x while the robot faces +x: it backs up along it.
+    let params = reversing_params();
+    let traj = scenarios::straight(Pose2::new(0.0, 0.0, std::f64::consts::PI), 0.4, 1.5, 8.0)
+        .expect("trajectory");
+    let start = RobotState::at(Pose2::IDENTITY);
+    let r = run(
+        &params,
+        &plant_for(&params),
+        &traj,
+        start,
+        traj.duration_s() + 1.0,
+        0.5,
+        |_, _| Vec::new(),
+    );
+    let e = during(&r.time_error_m, &params, traj.duration_s());
+    assert!(rms(&e) < 0.05, "reverse RMS {}", rms(&e));
+    assert!(
+        r.final_state.pose.x_m < -2.0,
+        "x = {}",
+        r.final_state.pose.x_m
+    );
+    // Backed up: heading kept, speed negative.
+    assert!(r.final_state.pose.yaw_rad.abs() < 0.05);
+    assert!(r.states.iter().any(|s| s.speed_mps < -0.3));
+    assert_eq!(r.counters.braking_cycles, 0);
+    assert_rate_limited(&params, &r);
+}
+
+#[test]
+fn reversing_stops_for_an_obstacle_behind() {
+    let params = reversing_params();
+    let traj = scenarios::straight(Pose2::new(0.0, 0.0, std::f64::consts::PI), 0.4, 1.5, 8.0)
+        .expect("trajectory");
+    let start = RobotState::at(Pose2::IDENTITY);
+    let wall = DVec2::new(-1.5, 0.0);
+    let r = run(
+        &params,
+        &plant_for(&params),
+        &traj,
+        start,
+        traj.duration_s(),
+        0.5,
+        |_, robot| vec![robot.pose.inverse_transform_point(wall)],
+    );
+    assert!(r.counters.obstacle >= 1, "{:?}", r.counters);
+    let rear = -r.final_state.pose.x_m + params.safety.footprint.rear_m;
+    let gap = 1.5 - rear;
+    assert!(
+        gap > params.safety.zone_base_m - 0.02,
+        "stopped {gap} m from the wall"
+    );
+    assert!(r.final_state.speed_mps.abs() < 1e-3);
+    assert_rate_limited(&params, &r);
+}

@@ -475,3 +475,68 @@ proptest! {
         }
     }
 }
+
+/// Regression: the speed resync once re-read the held (stale) odometry every cycle, so a
+/// robot braking for stale odometry had its speed command jumped back up to the last
+/// measured speed.
+#[test]
+fn regression_stale_odometry_never_resyncs_the_speed_command_upwards() {
+    let params = TrajTrackerParams::default();
+    let tr = drive(&params, 120, |i, _, f| {
+        if i >= 30 {
+            f.odom = None;
+        }
+    });
+    let mut prev = f64::INFINITY;
+    for o in &tr.outputs[31..] {
+        let v = speed_of(o);
+        assert!(
+            v <= prev + 1e-12,
+            "command rose while braking: {prev} -> {v}"
+        );
+        prev = v;
+    }
+}
+
+/// Regression: stamps far from `now` (a garbage `i64::MIN` stamp) overflowed the time
+/// difference and panicked the controller.
+#[test]
+fn regression_extreme_stamps_do_not_panic() {
+    let params = TrajTrackerParams::default();
+    let tr = drive(&params, 20, |i, _, f| {
+        if let Some(o) = f.odom.as_mut() {
+            o.stamp = match i {
+                5 => Time::from_nanos(i64::MIN),
+                6 => Time::from_nanos(i64::MAX),
+                _ => o.stamp,
+            };
+        }
+        if i == 7
+            && let Some(o) = f.obstacles.as_mut()
+        {
+            o.stamp = Time::from_nanos(i64::MIN);
+        }
+        if i == 8 {
+            // A trajectory that started at the beginning of time: long over, the robot stops.
+            f.trajectory = Some(
+                scenarios::straight(Pose2::IDENTITY, 1.0, 0.5, 5.0)
+                    .map(|t| PolyTrajectory {
+                        start_time: Time::from_nanos(i64::MIN),
+                        ..t
+                    })
+                    .expect("trajectory"),
+            );
+        }
+    });
+    assert!(matches!(
+        tr.outputs[5].rejections[0],
+        Rejection::OdometryOutOfOrder { .. }
+    ));
+    assert!(matches!(
+        tr.outputs[6].rejections[0],
+        Rejection::FutureStamp { .. }
+    ));
+    assert!(tr.outputs.iter().all(|o| speed_of(o).is_finite()));
+    assert!(tr.outputs[8].rejections.is_empty());
+    assert!(matches!(tr.outputs[9].mode, Mode::Arrived | Mode::Tracking));
+}
