@@ -500,6 +500,12 @@ pub fn optimise(
     })
 }
 
+/// Seconds from `earlier` to `later`, exact for any pair of stamps (`Time`'s own subtraction
+/// overflows in i64 for stamps far apart, e.g. a corrupt stamp against a sane one).
+pub fn secs_between(later: Time, earlier: Time) -> f64 {
+    (i128::from(later.nanos) - i128::from(earlier.nanos)) as f64 * 1e-9
+}
+
 /// The planner's step function.
 #[derive(Debug, Clone, Copy, Default)]
 pub struct Planner;
@@ -577,7 +583,7 @@ impl Planner {
         };
 
         let people: Vec<(u64, MovingDisc)> = {
-            let dt = now - input.people_stamp;
+            let dt = secs_between(now, input.people_stamp);
             let mut out = Vec::with_capacity(input.people.len());
             for p in input.people {
                 if p.is_finite() && p.radius_m >= 0.0 && dt.is_finite() {
@@ -610,7 +616,7 @@ impl Planner {
         // Triggers from the current plan.
         let mut tracking_ok = false;
         if let Some(plan) = &state.plan {
-            let rel = now - plan.trajectory.start_time;
+            let rel = secs_between(now, plan.trajectory.start_time);
             let st = plan.trajectory.eval_rel(rel);
             tracking_ok = (st.position_m - robot_pos).length() <= params.replan.tracking_error_m;
             if !tracking_ok {
@@ -638,7 +644,7 @@ impl Planner {
         // A clock that jumped back (bag replay restarting, sim reset) also counts as due.
         if let Some(last) = state.last_replan
             && params.replan.period_s > 0.0
-            && (now - last >= params.replan.period_s || now < last)
+            && (secs_between(now, last) >= params.replan.period_s || now < last)
         {
             trigger(ReplanReason::Periodic);
         }
@@ -660,7 +666,9 @@ impl Planner {
             acceleration_mps2: robot.acceleration_mps2,
         };
         if tracking_ok && let Some(plan) = &state.plan {
-            let st = plan.trajectory.eval_rel(now - plan.trajectory.start_time);
+            let st = plan
+                .trajectory
+                .eval_rel(secs_between(now, plan.trajectory.start_time));
             head = BoundaryState {
                 position_m: st.position_m,
                 velocity_mps: st.velocity_mps,
@@ -859,7 +867,7 @@ impl Planner {
         state.consecutive_failures += 1;
         state.total_failures += 1;
         let keep = state.plan.as_ref().is_some_and(|plan| {
-            let rel = (now - plan.trajectory.start_time).max(0.0);
+            let rel = secs_between(now, plan.trajectory.start_time).max(0.0);
             rel < plan.trajectory.duration_s()
                 && first_collision(
                     params,
@@ -1010,7 +1018,7 @@ fn detours(points: &[DVec2], at: DVec2, offset_m: f64) -> [Vec<DVec2>; 2] {
 
 /// The previous plan's waypoints and durations with the elapsed time cut off the front.
 fn shift_plan(params: &StPlannerParams, plan: &Plan, now: Time) -> Option<(Vec<DVec2>, Vec<f64>)> {
-    let elapsed = now - plan.trajectory.start_time;
+    let elapsed = secs_between(now, plan.trajectory.start_time);
     if !elapsed.is_finite() || elapsed < 0.0 || plan.durations.is_empty() {
         return None;
     }
