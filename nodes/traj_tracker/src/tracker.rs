@@ -877,10 +877,12 @@ fn linearisation_point(
     let dt = params.mpc.step_s;
     state.lin_x.clear();
     state.lin_u.clear();
-    let usable = state
-        .prev
-        .as_ref()
-        .filter(|p| p.inputs.len() == n && p.states.len() == n + 1 && now >= p.t0);
+    // A solution older than its own horizon says nothing about the motion any more.
+    let horizon_s = n as f64 * dt;
+    let usable = state.prev.as_ref().filter(|p| {
+        let age = secs(now, p.t0);
+        p.inputs.len() == n && p.states.len() == n + 1 && (0.0..horizon_s).contains(&age)
+    });
     match usable {
         Some(prev) => {
             let shift = secs(now, prev.t0) / dt;
@@ -928,5 +930,83 @@ fn linearisation_point(
                     .push([(r1.speed_mps - r.speed_mps) / dt, (r1.turn - r.turn) / dt]);
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use swan_common::PolyPiece;
+
+    #[test]
+    fn secs_never_overflows() {
+        let d = secs(Time::from_nanos(i64::MAX), Time::from_nanos(i64::MIN));
+        assert!(d.is_finite() && d > 1.8e10);
+        assert!((secs(Time::from_secs_f64(2.5), Time::from_secs_f64(1.0)) - 1.5).abs() < 1e-12);
+    }
+
+    #[test]
+    fn finite_coefficients_that_overflow_are_rejected() {
+        let t = PolyTrajectory {
+            start_time: Time::ZERO,
+            pieces: vec![PolyPiece {
+                duration_s: 100.0,
+                coeffs: [[0.0, 0.0, 0.0, 0.0, 0.0, 1e300], [0.0; 6]],
+            }],
+        };
+        assert!(
+            t.validate().is_ok(),
+            "finite coefficients pass the basic check"
+        );
+        assert!(check_trajectory(&t).is_err());
+    }
+
+    #[test]
+    fn extrapolation_follows_the_arc() {
+        let p = extrapolate(&Pose2::IDENTITY, 1.0, 0.0, 0.1);
+        assert!((p.x_m - 0.1).abs() < 1e-12 && p.y_m.abs() < 1e-12);
+        let p = extrapolate(&Pose2::IDENTITY, 1.0, 1.0, 0.1);
+        assert!((p.yaw_rad - 0.1).abs() < 1e-12 && p.y_m > 0.0);
+    }
+
+    #[test]
+    fn interventions_count_once_per_episode() {
+        let params = TrajTrackerParams::default();
+        let mut st = TrackerState::new();
+        let traj = crate::scenarios::straight(Pose2::IDENTITY, 1.0, 1.0, 5.0).expect("trajectory");
+        // A trajectory but never any odometry: odometry missing, every cycle, one episode.
+        for i in 0..10 {
+            let out = update(
+                &params,
+                &mut st,
+                TrackerInput {
+                    now: Time::from_secs_f64(i as f64 * 0.02),
+                    trajectory: (i == 0).then(|| traj.clone()),
+                    ..TrackerInput::default()
+                },
+            );
+            assert!(out.interventions.contains(&Intervention::OdometryMissing));
+            assert_eq!(out.mode, Mode::Braking);
+            assert_eq!(out.cmd_vel, CmdVel::default());
+        }
+        assert_eq!(st.counters.odometry_missing, 1);
+        assert_eq!(st.counters.obstacles_stale, 1);
+        assert_eq!(st.counters.braking_cycles, 10);
+    }
+
+    #[test]
+    fn idle_without_a_trajectory_reports_nothing() {
+        let params = TrajTrackerParams::default();
+        let mut st = TrackerState::new();
+        let out = update(&params, &mut st, TrackerInput::default());
+        assert_eq!(out.mode, Mode::Idle);
+        assert!(out.interventions.is_empty());
+        assert_eq!(
+            out.raw,
+            RawCommand::CarLike {
+                speed_mps: 0.0,
+                steer_rad: 0.0
+            }
+        );
     }
 }
