@@ -787,6 +787,34 @@ robot:
     }
 
     #[test]
+    fn loop_and_respawn_routes() {
+        let w = corridor(
+            "  - route: [[-9, 0], [-3, 0]]\n    mode: respawn\n    speed_mps: 1.5\n  - route: [[3, -1], [9, -1], [9, 1], [3, 1]]\n    mode: loop\n    speed_mps: 1.5",
+        );
+        let p = quiet();
+        let mut s = CrowdState::spawn(&p, &w, 8, &[]);
+        s.people[0].position_m = DVec2::new(-8.0, 0.0);
+        s.people[0].target = 1;
+        let mut back_at_start = false;
+        let mut seen_targets = std::collections::BTreeSet::new();
+        for _ in 0..1500 {
+            let before = s.people[0].route_ends_reached;
+            update(&p, &w, &mut s, None, 0.02);
+            if s.people[0].route_ends_reached > before {
+                // Reappeared at the first point, heading for the second again.
+                back_at_start =
+                    s.people[0].position_m == DVec2::new(-9.0, 0.0) && s.people[0].target == 1;
+            }
+            seen_targets.insert(s.people[1].target);
+            assert!(s.people[1].forward);
+        }
+        assert!(back_at_start && s.people[0].route_ends_reached >= 2);
+        // The loop walks every leg, including last -> first.
+        assert_eq!(seen_targets.len(), 4);
+        assert!(s.people[1].route_ends_reached >= 1);
+    }
+
+    #[test]
     fn legs_follow_gait() {
         let w = corridor("  - route: [[-9, 0], [9, 0]]\n    speed_mps: 1.3");
         let p = quiet();

@@ -52,7 +52,8 @@ pub enum RouteMode {
     BackAndForth,
     /// From the last point walk on to the first.
     Loop,
-    /// Reappear at the first point (once it is free) and walk the route again.
+    /// Reappear at the first point and walk the route again (anyone standing there is
+    /// separated from the newcomer like any other overlap).
     Respawn,
 }
 
