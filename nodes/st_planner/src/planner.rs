@@ -115,6 +115,9 @@ pub enum FailureReason {
     NonFinite,
     /// The front end found no free space to move into toward the goal.
     Unreachable,
+    /// The optimised plan reverses direction (a cusp) at `time_s`: a car-like robot tracking
+    /// forward cannot follow it.
+    Reversal { time_s: f64 },
     /// The optimised plan collides within the horizon.
     InCollision {
         time_s: f64,
@@ -200,6 +203,9 @@ impl std::fmt::Display for FailureReason {
         match self {
             FailureReason::NonFinite => write!(f, "objective or trajectory not finite"),
             FailureReason::Unreachable => write!(f, "no free space toward the goal"),
+            FailureReason::Reversal { time_s } => {
+                write!(f, "plan reverses direction at t = {time_s:.2} s")
+            }
             FailureReason::InCollision {
                 time_s,
                 clearance_m,
@@ -723,7 +729,10 @@ impl Planner {
                         &people,
                         input.field,
                     ) {
-                        None => Ok(sol),
+                        None => match first_reversal(&sol.trajectory, params) {
+                            None => Ok(sol),
+                            Some(time_s) => Err(FailureReason::Reversal { time_s }),
+                        },
                         Some(c) => Err(FailureReason::InCollision {
                             time_s: c.time_s,
                             clearance_m: c.clearance_m,
@@ -803,6 +812,20 @@ impl Planner {
                     }
                 }
                 if let Some(sol) = best {
+                    status.terms = sol.terms;
+                    status.cost = sol.cost;
+                    status.solver_stop = Some(sol.stop);
+                    cold = Ok(sol);
+                }
+            }
+            if let Err(FailureReason::Reversal { .. }) = cold {
+                // A cusp is cheaper than a turn under the paper's cost (a straight line has no
+                // curvature), so a goal behind the robot needs a forward turn in the guess.
+                let radius = 1.2 / params.max_curvature_per_m();
+                let pts =
+                    forward_turn(head.position_m, robot_heading, cold_tail.position_m, radius);
+                let (tq, tt) = timed(&pts);
+                if let Ok(sol) = attempt(&tq, &tt, cold_tail, &mut status) {
                     status.terms = sol.terms;
                     status.cost = sol.cost;
                     status.solver_stop = Some(sol.stop);
@@ -954,6 +977,47 @@ impl Planner {
             reachable,
         })
     }
+}
+
+/// The first time the trajectory's direction of travel flips by more than 90 degrees between
+/// samples 0.05 s apart (ignoring speeds below 5 cm/s, where stopping wobbles), if any.
+pub fn first_reversal(trajectory: &PolyTrajectory, params: &StPlannerParams) -> Option<f64> {
+    let dt = params.replan.collision_check_dt_s.max(1e-3);
+    let end = trajectory.duration_s();
+    let steps = ((end / dt).ceil().max(0.0) as usize).min(100_000);
+    let mut last: Option<DVec2> = None;
+    for k in 0..=steps {
+        let t = (k as f64 * dt).min(end);
+        let v = trajectory.eval_rel(t).velocity_mps;
+        if v.length() < 0.05 {
+            continue;
+        }
+        if let Some(prev) = last
+            && prev.dot(v) < 0.0
+        {
+            return Some(t);
+        }
+        last = Some(v);
+    }
+    None
+}
+
+/// A guess that turns forward toward a goal behind the robot: a half circle of `radius` to the
+/// goal's side, then straight to the goal.
+fn forward_turn(start: DVec2, heading: DVec2, goal: DVec2, radius: f64) -> Vec<DVec2> {
+    let h = heading.normalize_or(DVec2::X);
+    let side = if h.perp_dot(goal - start) < 0.0 {
+        -1.0
+    } else {
+        1.0
+    };
+    let n = h.perp() * side;
+    vec![
+        start,
+        start + h * radius + n * radius,
+        start + n * 2.0 * radius,
+        goal,
+    ]
 }
 
 /// The front end's path and speeds for a cold start.

@@ -741,3 +741,43 @@ fn goal_outside_the_costmap_is_planned_to() {
     assert!((tr.eval_rel(tr.duration_s()).position_m - goal.position_m).length() < 1e-6);
     assert_plan_clear(&params, &world, &tr, DVec2::X);
 }
+
+/// A goal behind a robot at rest: the plan turns forward within the steering limit instead of
+/// reversing through a cusp (which the paper's cost alone prefers: a line has no curvature).
+#[test]
+fn goal_behind_turns_forward() {
+    let params = StPlannerParams::default();
+    let world = World::new(ShapeField::open(), vec![]);
+    for goal in [DVec2::new(-4.0, 0.0), DVec2::new(-1.5, 0.3)] {
+        let mut state = PlannerState::default();
+        let out = Planner::update(
+            &params,
+            &mut state,
+            world.input(
+                Time::ZERO,
+                robot_at(0.0, 0.0, 0.0, 0.0),
+                Some(Goal::stop_at(goal)),
+            ),
+        );
+        assert!(out.status.success, "{goal}: {:?}", out.status);
+        let tr = out.trajectory.expect("plan");
+        assert_eq!(
+            swan_st_planner::planner::first_reversal(&tr, &params),
+            None,
+            "{goal}"
+        );
+        let mut kappa_max: f64 = 0.0;
+        for k in 0..=500 {
+            let st = tr.eval_rel(tr.duration_s() * k as f64 / 500.0);
+            let (v, a) = (st.velocity_mps, st.acceleration_mps2);
+            if v.length() > 0.3 {
+                kappa_max = kappa_max.max(v.perp_dot(a).abs() / v.length().powi(3));
+            }
+        }
+        // Soft limit: a modest excess over tan(max_steer) / wheelbase.
+        assert!(
+            kappa_max < 1.5 * params.max_curvature_per_m(),
+            "{goal}: curvature {kappa_max}"
+        );
+    }
+}
