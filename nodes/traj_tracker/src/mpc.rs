@@ -568,6 +568,45 @@ mod tests {
         (vec![*x0; n], vec![[0.0; NU]; n])
     }
 
+    proptest::proptest! {
+        #![proptest_config(proptest::prelude::ProptestConfig { cases: 48, ..Default::default() })]
+
+        /// From any state whose commands lie inside their bounds, and any heading error, the
+        /// QP solves and its solution respects every bound (the problem is always feasible:
+        /// holding the commands is).
+        #[test]
+        fn always_solves_within_bounds(
+            dx in -1.0..1.0f64, dy in -1.0..1.0f64, yaw in -3.1..3.1f64,
+            v in 0.0..1.5f64, steer in -0.6..0.6f64, cv in 0.0..1.5f64, cs in -0.6..0.6f64,
+            ref_speed in 0.0..1.5f64, diff in proptest::bool::ANY,
+        ) {
+            let params = TrajTrackerParams {
+                drive: if diff { DriveModel::DiffDrive } else { DriveModel::CarLike },
+                ..TrajTrackerParams::default()
+            };
+            let mut mpc = Mpc::new(&params);
+            let n = mpc.horizon();
+            let x0 = [dx, dy, yaw, v, steer, cv, cs];
+            let r = straight_reference(n, params.mpc.step_s, ref_speed, 0.0);
+            let (lx, lu) = lin_about(&x0, n);
+            let sol = mpc.solve(&params, &x0, &r, &lx, &lu);
+            proptest::prop_assert!(sol.is_ok(), "{sol:?}");
+            let sol = sol.expect("checked");
+            let (tr, turn) = match params.drive {
+                DriveModel::CarLike => (params.limits.max_steer_rate_radps, params.limits.max_steer_rad),
+                DriveModel::DiffDrive => (params.limits.max_yaw_accel_radps2, params.limits.max_yaw_rate_radps),
+            };
+            for (k, u) in sol.inputs.iter().enumerate() {
+                proptest::prop_assert!(u[U_TURN_RATE].abs() <= tr + 1e-6);
+                proptest::prop_assert!(u[U_ACCEL] <= params.limits.max_accel_mps2 + 1e-6);
+                proptest::prop_assert!(u[U_ACCEL] >= -params.limits.max_decel_mps2 - 1e-6);
+                let x = &sol.states[k + 1];
+                proptest::prop_assert!(x[X_CMD_V] >= -1e-6 && x[X_CMD_V] <= params.limits.max_speed_mps + 1e-6);
+                proptest::prop_assert!(x[X_CMD_TURN].abs() <= turn + 1e-6);
+            }
+        }
+    }
+
     #[test]
     fn pattern_scatter_sums_duplicates() {
         let p = Pattern::new(3, 3, &[(0, 0), (2, 1), (0, 0), (1, 2)]);
