@@ -375,6 +375,18 @@ mod tests {
         assert_eq!(loaded.params, StPlannerParams::default());
     }
 
+    /// The dumped defaults (what `--dump-params` writes) load back to the same struct.
+    #[test]
+    fn dumped_defaults_round_trip() {
+        let text = swan_common::params::dump_yaml("st_planner", &StPlannerParams::default())
+            .expect("dumps");
+        let path = std::env::temp_dir().join(format!("st_planner_{}.yaml", std::process::id()));
+        std::fs::write(&path, text).expect("writes");
+        let loaded = load::<StPlannerParams>("st_planner", "/", std::slice::from_ref(&path), &[]);
+        let _ = std::fs::remove_file(&path);
+        assert_eq!(loaded.expect("loads").params, StPlannerParams::default());
+    }
+
     #[test]
     fn overrides_and_violations_name_the_key() {
         let loaded = load::<StPlannerParams>(
