@@ -685,11 +685,11 @@ pub fn update(
                 state.cmd_turn.clamp(-turn_max, turn_max),
             ];
             linearisation_point(params, state, now, &x0, n);
-            let mpc = match state.mpc.take() {
+            // Kept between cycles (its solver is updated in place); rebuilt if params change.
+            let mut mpc = match state.mpc.take() {
                 Some(m) if m.built_for(params) => m,
                 _ => Mpc::new(params),
             };
-            let mut mpc = mpc;
             state.counters.solves += 1;
             match mpc.solve(params, &x0, &state.reference, &state.lin_x, &state.lin_u) {
                 Ok(sol) => {
