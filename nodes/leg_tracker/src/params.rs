@@ -415,6 +415,34 @@ mod tests {
     }
 
     #[test]
+    fn the_ros_parameter_loader_reads_and_checks_the_struct() {
+        use swan_common::params::load;
+        let ok = load::<LegTrackerParams>(
+            "leg_tracker",
+            "/",
+            &[],
+            &[
+                ("tracking.confirm_hits".into(), "4".into()),
+                ("input.self_footprint.front_m".into(), "0.9".into()),
+            ],
+        )
+        .expect("overrides of nested keys load");
+        assert_eq!(ok.params.tracking.confirm_hits, 4);
+        assert_eq!(ok.params.input.self_footprint.front_m, 0.9);
+        let bad = load::<LegTrackerParams>(
+            "leg_tracker",
+            "/",
+            &[],
+            &[("classifier.leg_threshold".into(), "1.5".into())],
+        )
+        .expect_err("out of range");
+        assert!(
+            bad.to_string().contains("classifier.leg_threshold"),
+            "{bad}"
+        );
+    }
+
+    #[test]
     fn unknown_keys_are_rejected() {
         let r: Result<LegTrackerParams, _> =
             serde_json::from_str(r#"{"tracking": {"confirm_hitz": 3}}"#);

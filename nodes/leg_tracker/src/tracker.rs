@@ -392,6 +392,35 @@ mod tests {
     }
 
     #[test]
+    fn lidar_rates_from_7_5_to_40_hz_give_the_same_behaviour() {
+        // Births, confirmation and deaths are in seconds, so the rate changes only noise.
+        let p = TrackingParams::default();
+        for rate in [7.5, 10.0, 25.0, 40.0] {
+            let dt = 1.0 / rate;
+            let mut tr = Tracker::default();
+            let n = (3.0 * rate) as usize;
+            for k in 0..n {
+                tr.step(&p, at(k, dt), &[meas(0.8 * k as f64 * dt, 1.0)]);
+                if k as f64 * dt >= 0.5 {
+                    assert_eq!(
+                        tr.people(&p, at(k, dt), 0.3).len(),
+                        1,
+                        "{rate} Hz, step {k}"
+                    );
+                }
+            }
+            let v = tr.people(&p, at(n - 1, dt), 0.3)[0].velocity_mps;
+            assert!((v - DVec2::new(0.8, 0.0)).length() < 0.05, "{rate} Hz: {v}");
+            let mut k = n;
+            while (k - n) as f64 * dt <= p.track_timeout_s + 0.1 {
+                tr.step(&p, at(k, dt), &[]);
+                k += 1;
+            }
+            assert!(tr.tracks.is_empty(), "{rate} Hz: died after the timeout");
+        }
+    }
+
+    #[test]
     fn single_clutter_hit_is_never_published() {
         let p = TrackingParams::default();
         let mut tr = Tracker::default();
