@@ -300,3 +300,67 @@ impl<'de, BO: ByteOrder> SeqAccess<'de> for Elements<'_, 'de, BO> {
         Some(self.hint)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use byteorder::{BigEndian, LittleEndian};
+    use serde::Deserialize;
+
+    #[test]
+    fn primitives_align_to_their_size_from_the_body_start() {
+        // u8 at 0, padding to 2, u16 at 2, padding to 8, f64 at 8.
+        let bytes = [
+            7, 0xee, 0x34, 0x12, 0xee, 0xee, 0xee, 0xee, 0, 0, 0, 0, 0, 0, 0xf0, 0x3f,
+        ];
+        let mut reader = Reader::<LittleEndian>::new(&bytes);
+        let value = <(u8, u16, f64)>::deserialize(&mut reader).expect("aligned input");
+        assert_eq!(value, (7, 0x1234, 1.0));
+        assert_eq!(reader.position(), 16);
+    }
+
+    #[test]
+    fn big_endian_numbers() {
+        let bytes = [0x12, 0x34, 0x56, 0x78];
+        let mut reader = Reader::<BigEndian>::new(&bytes);
+        assert_eq!(u32::deserialize(&mut reader), Ok(0x1234_5678));
+    }
+
+    #[test]
+    fn sequence_hint_never_exceeds_the_remaining_bytes() {
+        struct Hint;
+        impl<'de> Visitor<'de> for Hint {
+            type Value = Option<usize>;
+            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                f.write_str("a sequence")
+            }
+            fn visit_seq<A: SeqAccess<'de>>(self, seq: A) -> Result<Option<usize>, A::Error> {
+                Ok(seq.size_hint())
+            }
+        }
+        let bytes = [0xff, 0xff, 0xff, 0xff, 1, 2, 3];
+        let mut reader = Reader::<LittleEndian>::new(&bytes);
+        let hint = de::Deserializer::deserialize_seq(&mut reader, Hint).expect("count reads");
+        assert_eq!(hint, Some(3));
+    }
+
+    #[test]
+    fn non_ros_types_are_rejected_not_guessed() {
+        let bytes = [1, 0, 0, 0, 5, 0, 0, 0];
+        let mut reader = Reader::<LittleEndian>::new(&bytes);
+        assert!(matches!(
+            Option::<u32>::deserialize(&mut reader),
+            Err(DeError::Unsupported { offset: 0, .. })
+        ));
+    }
+
+    #[test]
+    fn a_length_past_the_end_is_eof_at_the_value() {
+        let bytes = [9, 0, 0, 0, b'a'];
+        let mut reader = Reader::<LittleEndian>::new(&bytes);
+        assert_eq!(
+            String::deserialize(&mut reader),
+            Err(DeError::Eof { offset: 4 })
+        );
+    }
+}
