@@ -167,6 +167,7 @@ fn tail_report(params: &StPlannerParams, field: &ShapeField, grid: &GridMap<i8>)
         iters.push(out.status.iterations as f64);
         if !out.status.success {
             failures += 1;
+            eprintln!("seed {seed}: warm replan failed: {}", out.status.message());
         }
     }
     let (wm, w99, wmax) = percentiles(warm);
