@@ -171,6 +171,8 @@ fn flatten(prefix: &str, v: &Value, out: &mut BTreeMap<String, Value>) {
             }
         }
         Value::Tagged(t) => flatten(prefix, &t.value, out),
+        // A struct without fields: nothing to record (an empty key would reject every file).
+        Value::Mapping(_) if prefix.is_empty() => {}
         _ => {
             out.insert(prefix.to_string(), v.clone());
         }
@@ -619,6 +621,25 @@ mod tests {
             load::<TestParams>("tester", "/", &[missing], &[]),
             Err(ParamError::Io { .. })
         ));
+    }
+
+    #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+    #[serde(deny_unknown_fields)]
+    struct NoParams {}
+    impl NodeParams for NoParams {
+        fn validate(&self) -> Result<(), Violation> {
+            Ok(())
+        }
+    }
+
+    #[test]
+    fn regression_struct_without_fields_loads() {
+        let d = tmpdir("empty");
+        let f = write(&d, "empty.yaml", "/**:\n  ros__parameters:\n    use_sim_time: true\n");
+        let l = load::<NoParams>("none", "/", &[f], &[]).expect("an empty struct loads");
+        assert!(l.use_sim_time);
+        let e = load::<NoParams>("none", "/", &[], &[("x".into(), "1".into())]).expect_err("unknown");
+        assert!(e.to_string().contains("unknown parameter `x`"), "{e}");
     }
 
     #[test]

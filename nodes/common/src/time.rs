@@ -59,7 +59,8 @@ impl Time {
 
     /// Seconds from `earlier` to `self` (negative if `earlier` is later).
     pub fn secs_since(self, earlier: Time) -> f64 {
-        (self.nanos - earlier.nanos) as f64 * 1e-9
+        // Widened so that stamps from the far ends of the range (garbage on the wire) cannot overflow.
+        (self.nanos as i128 - earlier.nanos as i128) as f64 * 1e-9
     }
 }
 
@@ -91,6 +92,13 @@ mod tests {
             prop_assert!(ns < 1_000_000_000);
             prop_assert_eq!(Time::from_sec_nanosec(s, ns), t);
         }
+    }
+
+    #[test]
+    fn regression_differences_of_extreme_stamps_do_not_overflow() {
+        let d = Time::from_nanos(i64::MAX) - Time::from_nanos(i64::MIN);
+        assert!((d - 2f64.powi(64) * 1e-9).abs() < 1.0);
+        assert!(Time::from_nanos(i64::MIN).secs_since(Time::from_nanos(i64::MAX)) < 0.0);
     }
 
     #[test]
