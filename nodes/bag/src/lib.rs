@@ -7,6 +7,7 @@
 //!   in log-time order across split files, with topic and time filters; damaged files are
 //!   read as far as they go and what was skipped is listed in a [`ReadReport`].
 //! - [`BagInfo`]: what `ros2 bag info` shows.
+//! - [`recover`]: rewrites a damaged bag (e.g. cut by power loss) into a clean one.
 
 mod error;
 mod info;
@@ -15,6 +16,7 @@ pub mod metadata;
 mod parse;
 pub mod qos;
 mod reader;
+mod recover;
 mod report;
 mod writer;
 
@@ -24,5 +26,6 @@ pub use mcap_file::{Connection, ReadOptions};
 pub use metadata::BagMetadata;
 pub use qos::QosProfile;
 pub use reader::{BagReader, Filter, Message, Messages};
+pub use recover::recover;
 pub use report::{Issue, IssueKind, ReadReport};
 pub use writer::{BagWriter, ChunkCompression, TopicId, TopicSpec, WriterOptions};

@@ -221,3 +221,54 @@ fn db3_bags_are_a_clear_error() {
         Err(BagError::Db3NotSupported { .. })
     ));
 }
+
+/// A recording cut by power loss has no summary, which rosbags cannot read; after
+/// `swan_bag::recover` both independent readers read every flushed message.
+#[test]
+fn recovered_power_loss_bag_reads_in_independent_tools() {
+    let tmp = tempfile::tempdir().expect("tmp");
+    let cut = tmp.path().join("cut");
+    let mut w = BagWriter::create(&cut, WriterOptions::default()).expect("create");
+    for i in 0..30 {
+        w.write(
+            "/scan",
+            &[QosProfile::sensor_data()],
+            scan_time(i),
+            &scan(i, 16),
+        )
+        .expect("scan");
+        if i < 20 {
+            w.write(
+                "/cmd_vel",
+                &[QosProfile::reliable()],
+                twist_time(i),
+                &twist(i),
+            )
+            .expect("twist");
+        }
+    }
+    w.flush().expect("flush");
+    w.write(
+        "/scan",
+        &[QosProfile::sensor_data()],
+        scan_time(30),
+        &scan(30, 16),
+    )
+    .expect("unflushed");
+    std::mem::forget(w);
+    let fixed = tmp.path().join("fixed");
+    let (meta, report) =
+        swan_bag::recover(&cut, &fixed, WriterOptions::default()).expect("recover");
+    assert!(
+        report
+            .issues
+            .iter()
+            .any(|i| i.kind == swan_bag::IssueKind::NoSummary)
+    );
+    assert_eq!(meta.message_count, 50);
+    let out: Value =
+        serde_json::from_str(&interop(&["read", fixed.to_str().expect("utf8")])).expect("json");
+    for reader in ["rosbags", "mcap_ros2"] {
+        check_python_view(out[reader].as_array().expect("list"), reader, 30, 20, 0);
+    }
+}
