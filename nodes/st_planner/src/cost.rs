@@ -850,6 +850,58 @@ mod tests {
         );
     }
 
+    /// The steeper overlap part of the clearance penalty (d < hard_clearance_m): a person and a
+    /// disc obstacle placed on the path, so both obstacle terms are deep in it.
+    #[test]
+    fn gradient_in_overlap() {
+        let mut s = scene(0.5);
+        s.people.push(MovingDisc {
+            position_m: DVec2::new(4.5, 0.2),
+            velocity_mps: DVec2::new(-0.7, 0.05),
+            radius_m: 0.3,
+        });
+        s.field = s.field.clone().with_disc(DVec2::new(2.1, 0.5), 0.3);
+        let pb_terms = {
+            let w = PlannerWeights::default();
+            let mut pb = Problem::new(
+                &s.params,
+                &w,
+                s.head,
+                s.tail,
+                DVec2::X,
+                4,
+                &s.people,
+                &s.field,
+            );
+            let x = pb.pack(&s.waypoints, &s.durations);
+            let mut g = vec![0.0; x.len()];
+            pb.evaluate(&x, &mut g);
+            pb.terms()
+        };
+        // Overlap costs at least collision_penalty_factor times more than the plain term would.
+        assert!(
+            pb_terms.static_obstacle > 2.0 && pb_terms.dynamic_obstacle > 2.0,
+            "{pb_terms:?}"
+        );
+        check_gradient_in(
+            s,
+            only(|m| m.dynamic_obstacle = true),
+            PlannerWeights::default(),
+            true,
+        );
+        let s = {
+            let mut s = scene(0.5);
+            s.field = s.field.clone().with_disc(DVec2::new(2.1, 0.5), 0.3);
+            s
+        };
+        check_gradient_in(
+            s,
+            only(|m| m.static_obstacle = true),
+            PlannerWeights::default(),
+            true,
+        );
+    }
+
     /// The curvature part of `J_f` alone (speed and acceleration thresholds out of reach) on a
     /// tight turn: its gradient matches too.
     #[test]

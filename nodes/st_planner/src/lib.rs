@@ -21,6 +21,6 @@ pub mod smooth;
 pub use cost::{CostTerms, TermMask};
 pub use params::StPlannerParams;
 pub use planner::{
-    FailureReason, Goal, Planner, PlannerInput, PlannerOutput, PlannerState, PlannerStatus,
-    ReplanReason, RobotState,
+    FailureReason, Goal, PlanSource, Planner, PlannerInput, PlannerOutput, PlannerState,
+    PlannerStatus, ReplanReason, RobotState,
 };
