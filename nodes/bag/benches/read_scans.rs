@@ -98,5 +98,38 @@ fn bench(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, bench);
+/// Recording cost: encode-free raw writes of the same scans into a new zstd bag, chunks
+/// synced as on the robot. The paper's rates need about 0.6 MB/s (two scans at 40 Hz plus
+/// odometry).
+fn bench_write(c: &mut Criterion) {
+    let scans: Vec<Vec<u8>> = (0..600).map(|i| swan_msgs::encode(&scan(i))).collect();
+    let bytes: usize = scans.iter().map(Vec::len).sum();
+    let tmp = tempfile::tempdir().expect("temp dir");
+    let mut n = 0;
+    let mut group = c.benchmark_group("write");
+    group.throughput(Throughput::Bytes(bytes as u64));
+    group.sample_size(10);
+    group.bench_function("laserscan_1080_zstd_synced", |b| {
+        b.iter(|| {
+            n += 1;
+            let mut w =
+                BagWriter::create(tmp.path().join(format!("w{n}")), WriterOptions::default())
+                    .expect("create");
+            let id = w
+                .add_topic(swan_bag::TopicSpec::for_message::<LaserScan>(
+                    "/scan_front",
+                    vec![QosProfile::sensor_data()],
+                ))
+                .expect("topic");
+            for (i, s) in scans.iter().enumerate() {
+                let t = Time::from_nanos(1_700_000_000_000_000_000 + i as i64 * 25_000_000);
+                w.write_raw(id, t, t, s).expect("write");
+            }
+            w.close().expect("close");
+        })
+    });
+    group.finish();
+}
+
+criterion_group!(benches, bench, bench_write);
 criterion_main!(benches);
