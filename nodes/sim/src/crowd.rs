@@ -61,6 +61,10 @@ pub struct CrowdParams {
     pub robot_strength_mps2: f64,
     /// Range of the robot repulsion, metres.
     pub robot_range_m: f64,
+    /// Look-ahead of the robot's motion, seconds: HM95's elliptical potential applied to the
+    /// robot, so people start to give way to a robot coming at them sooner than to one
+    /// standing still (0: distance only).
+    pub robot_step_s: f64,
     /// Sideways share of the robot repulsion, along the robot's outline towards the person's
     /// goal (not in HM95: without it a person walking head-on into a standing robot deadlocks).
     pub robot_evasion_factor: f64,
@@ -108,6 +112,7 @@ impl Default for CrowdParams {
             wall_range_m: 0.2,
             robot_strength_mps2: 10.0,
             robot_range_m: 0.4,
+            robot_step_s: 1.0,
             robot_evasion_factor: 0.6,
             fov_half_angle_rad: 100f64.to_radians(),
             out_of_view_weight: 0.5,
@@ -177,6 +182,7 @@ impl CrowdParams {
         check_positive("wall_range_m", self.wall_range_m)?;
         check_range("robot_strength_mps2", self.robot_strength_mps2, 0.0, 1000.0)?;
         check_positive("robot_range_m", self.robot_range_m)?;
+        check_range("robot_step_s", self.robot_step_s, 0.0, 10.0)?;
         check_range("robot_evasion_factor", self.robot_evasion_factor, 0.0, 2.0)?;
         check_range(
             "fov_half_angle_rad",
@@ -266,6 +272,8 @@ pub struct CrowdState {
     rng: ChaCha8Rng,
     /// Position corrections that kept a body out of static geometry (a sign of too-weak wall forces).
     pub wall_corrections: u64,
+    /// The robot's position at the previous update, for its velocity.
+    last_robot_position: Option<DVec2>,
 }
 
 fn step_length(params: &CrowdParams, speed: f64) -> f64 {
@@ -339,6 +347,7 @@ impl CrowdState {
             people,
             rng,
             wall_corrections: 0,
+            last_robot_position: None,
         }
     }
 
@@ -394,6 +403,9 @@ impl Frame {
     fn rotate(&self, v: DVec2) -> DVec2 {
         self.rot.rotate(v)
     }
+    fn rot_inv(&self, v: DVec2) -> DVec2 {
+        DVec2::new(self.rot.x, -self.rot.y).rotate(v)
+    }
 }
 
 /// Advances every person by `dt_s` (0 < dt_s <= 0.1 s; callers use the physics tick).
@@ -409,6 +421,20 @@ pub fn update(
     let mut accel = Vec::with_capacity(n);
     let cos_fov = params.fov_half_angle_rad.cos();
     let robot_frame = robot.map(|rb| (rb, Frame::new(&rb.pose)));
+    // The robot's step over the look-ahead, in its own frame (from the last two updates).
+    let robot_step = match (robot, state.last_robot_position) {
+        (Some(rb), Some(last)) if dt_s > 0.0 => {
+            let v = (rb.pose.position() - last) / dt_s;
+            let s = v * params.robot_step_s;
+            if s.is_finite() {
+                Frame::new(&rb.pose).rot_inv(s)
+            } else {
+                DVec2::ZERO
+            }
+        }
+        _ => DVec2::ZERO,
+    };
+    state.last_robot_position = robot.map(|rb| rb.pose.position());
     for a in 0..n {
         let pa = &state.people[a];
         let route = &world.routes[pa.route];
@@ -465,7 +491,17 @@ pub fn update(
             if sd < cutoff {
                 let away = away_from_footprint(rb.footprint, local);
                 let world_away = frame.rotate(away);
-                let mag = params.robot_strength_mps2 * (-sd.max(0.0) / params.robot_range_m).exp();
+                // Elliptical distance between the footprint now and after the robot's step:
+                // as in HM95, b = sqrt((d_now + d_next)^2 - |step|^2) / 2 (b = d_now at rest).
+                let b = if robot_step == DVec2::ZERO {
+                    sd.max(0.0)
+                } else {
+                    let d_next =
+                        (rb.footprint.signed_distance(local - robot_step) - pa.radius_m).max(0.0);
+                    let sum = sd.max(0.0) + d_next;
+                    0.5 * (sum * sum - robot_step.length_squared()).max(0.0).sqrt()
+                };
+                let mag = params.robot_strength_mps2 * (-b / params.robot_range_m).exp();
                 let t = world_away.perp();
                 // Slide towards the goal's side; head-on (goal straight behind the robot) pass
                 // on the side the person is already on, which stays stable as it grows.
@@ -784,6 +820,49 @@ robot:
             update(&p, &w2, &mut s, None, 0.02);
             assert!(s.people[0].position_m.x < -s.people[0].radius_m + 1e-9);
         }
+    }
+
+    #[test]
+    fn people_give_way_sooner_to_an_approaching_robot() {
+        let w = corridor("  - route: [[5, 0.2], [5, 1.0]]");
+        let fp = Footprint {
+            front_m: 0.85,
+            rear_m: 0.2,
+            width_m: 0.7,
+        };
+        let moved = |step_s: f64| {
+            let p = CrowdParams {
+                robot_step_s: step_s,
+                fluctuation_mps2: 0.0,
+                ..quiet()
+            };
+            let mut s = CrowdState::spawn(&p, &w, 1, &[]);
+            let q = &mut s.people[0];
+            // Midway between the walls, so only the robot pushes.
+            q.position_m = DVec2::new(5.0, 0.0);
+            q.velocity_mps = DVec2::ZERO;
+            q.pause_left_s = 1e6;
+            // The robot drives at 1 m/s from x = 0 to x = 2 (front bumper stops 2.15 m short).
+            for k in 0..100 {
+                let pose = Pose2::new(0.02 * k as f64, 0.0, 0.0);
+                update(
+                    &p,
+                    &w,
+                    &mut s,
+                    Some(RobotObstacle {
+                        footprint: &fp,
+                        pose,
+                    }),
+                    0.02,
+                );
+            }
+            (s.people[0].position_m - DVec2::new(5.0, 0.0)).length()
+        };
+        let (static_only, elliptical) = (moved(0.0), moved(1.0));
+        assert!(
+            elliptical > 2.0 * static_only && elliptical > 0.02,
+            "{static_only} vs {elliptical}"
+        );
     }
 
     #[test]

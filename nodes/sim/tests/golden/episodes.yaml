@@ -8,60 +8,60 @@ test1_obstacles:
     contact_samples: 741
     person_contact_samples: 0
     static_contact_samples: 741
-    min_person_distance_m: 0.35288345227172024
-    intimate_intrusions: 1
-    personal_intrusions: 7
-    intimate_time_s: 0.4400000000000001
-    personal_time_s: 6.719999999999945
+    min_person_distance_m: 0.4662699475772325
+    intimate_intrusions: 0
+    personal_intrusions: 4
+    intimate_time_s: 0.0
+    personal_time_s: 5.799999999999964
     invalid_commands: 0
   robot_pose:
   - 5.136066987860453
   - -1.8916061101886759
   - -2.6405498743277174
   people:
-  - - -1.6616673247580482
-    - -2.1449607744608348
-  - - 3.8215453155059174
-    - -0.8715837192308723
-  - - 9.570709485666313
-    - 2.251824747257026
-  - - -9.5203557401987
-    - 2.468059256414161
-  - - -8.164830804668089
-    - -5.484991197170521
-  last_front_scan_sum_m: 316.55334043875337
+  - - -2.5443703737685115
+    - -2.037704405924923
+  - - 1.0765186620028562
+    - -1.860480282886308
+  - - 9.821160137262833
+    - 2.2209009149085364
+  - - 0.6850385995674109
+    - 3.251686964344475
+  - - -5.736946016390336
+    - -5.931067854921801
+  last_front_scan_sum_m: 384.54988680407405
 test2_crowd:
   metrics:
     complete: false
     time_s: 20.0
     distance_m: 17.71310311322004
-    collided: true
-    active_collisions: 6
-    contact_samples: 6
-    person_contact_samples: 6
+    collided: false
+    active_collisions: 0
+    contact_samples: 0
+    person_contact_samples: 0
     static_contact_samples: 0
-    min_person_distance_m: -0.00486673392818332
-    intimate_intrusions: 4
-    personal_intrusions: 14
-    intimate_time_s: 2.0600000000000014
-    personal_time_s: 13.359999999999804
+    min_person_distance_m: 0.28376268428202966
+    intimate_intrusions: 1
+    personal_intrusions: 15
+    intimate_time_s: 0.6200000000000002
+    personal_time_s: 15.039999999999768
     invalid_commands: 0
   robot_pose:
   - -7.23212776421514
   - -6.638734159950688
   - -2.986511357966944
   people:
-  - - -3.96470319996762
-    - -2.4807790855878498
-  - - 3.836728412086212
-    - -1.6997609416928274
-  - - -1.063662578422614
-    - -3.359683451255897
-  - - 0.36440246951351407
-    - -0.6922792680059384
-  - - -2.0615068948999875
-    - 0.06284335248730426
-  last_front_scan_sum_m: 105.07159948348999
+  - - -7.045593380443399
+    - -2.332227650246906
+  - - 2.907724814958475
+    - -1.9180244748253787
+  - - -4.70955665781118
+    - -1.244578197173599
+  - - -1.2247937005824643
+    - -1.5582299764669394
+  - - -5.4355221598928605
+    - 0.46509203683258615
+  last_front_scan_sum_m: 38.54790782928467
 test3_indoor:
   metrics:
     complete: false
@@ -72,28 +72,28 @@ test3_indoor:
     contact_samples: 506
     person_contact_samples: 0
     static_contact_samples: 506
-    min_person_distance_m: 0.12282123753825008
-    intimate_intrusions: 4
+    min_person_distance_m: 0.3926977766271601
+    intimate_intrusions: 2
     personal_intrusions: 6
-    intimate_time_s: 1.740000000000001
-    personal_time_s: 13.899999999999793
+    intimate_time_s: 0.7400000000000003
+    personal_time_s: 13.5399999999998
     invalid_commands: 0
   robot_pose:
   - -0.9666430231496846
   - 0.40473711637629856
   - 0.6875518977542532
   people:
-  - - 0.03093572702924787
-    - -0.11006990381743244
-  - - -1.936058684916317
-    - -0.07642454637938266
-  - - 0.7496183124198634
-    - -0.3802596676398543
-  - - -3.613389988350764
-    - 2.3287606056412007
-  - - -5.409490626230509
-    - -1.129327085753526
-  last_front_scan_sum_m: 2006.3316718041897
+  - - 0.005957944149791061
+    - -0.11191500936752868
+  - - -1.9342624729209466
+    - -0.07682196325789804
+  - - 0.7478098007848415
+    - -0.38429134016051597
+  - - -3.156369355583721
+    - 3.4707165048006
+  - - -5.513953538766173
+    - -1.054386326897926
+  last_front_scan_sum_m: 2044.4548591077328
 training:
   metrics:
     complete: false
@@ -104,25 +104,25 @@ training:
     contact_samples: 823
     person_contact_samples: 0
     static_contact_samples: 823
-    min_person_distance_m: 0.3251486491788309
-    intimate_intrusions: 3
-    personal_intrusions: 11
-    intimate_time_s: 1.540000000000001
-    personal_time_s: 16.83999999999973
+    min_person_distance_m: 0.33059890009407544
+    intimate_intrusions: 1
+    personal_intrusions: 9
+    intimate_time_s: 1.4200000000000008
+    personal_time_s: 14.93999999999977
     invalid_commands: 0
   robot_pose:
   - -0.9621706256685396
   - -8.019530087402703
   - 2.326917068892042
   people:
-  - - -2.7780741380913843
-    - -0.4738551559738705
-  - - 5.877077819365783
-    - -0.674855143768623
-  - - 4.002584740933819
-    - 0.6040737841927692
-  - - -11.018050369444055
-    - 0.9573308338735773
-  - - -10.654331981100176
-    - -0.38160669998470664
-  last_front_scan_sum_m: 1517.662209481001
+  - - -4.007752399928909
+    - -0.4249126495644671
+  - - 5.617636947426387
+    - -0.5387938455463825
+  - - 5.02330857984693
+    - 0.41937009460629227
+  - - -10.422190340973563
+    - 0.3270110345203456
+  - - -9.984942512585555
+    - -0.06764012432600082
+  last_front_scan_sum_m: 1530.4534852206707
