@@ -1,8 +1,8 @@
 //! The planner's parameters: one struct, ROS 2 layout `st_planner: ros__parameters: {...}`.
 
 use serde::{Deserialize, Serialize};
-use swan_common::Footprint;
 use swan_common::params::{NodeParams, Violation, check_positive, check_range, check_range_int};
+use swan_common::{Footprint, PlannerWeights};
 
 /// Every tunable of the planner core. Thresholds default to the paper's (section IV).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -25,6 +25,8 @@ pub struct StPlannerParams {
     pub d_static_th_m: f64,
     /// Clearance between the footprint and a pedestrian below which `J_h` starts, metres.
     pub d_dynamic_th_m: f64,
+    /// Weights used until the policy sends some (the paper's balanced baseline: all 1).
+    pub default_weights: PlannerWeights,
     /// Base scales: the objective is `J_u + sum_k w_k * scale_k * J_k`, so weights of 1 give
     /// the balanced planner. See the README for how they were chosen.
     pub scales: CostScales,
@@ -214,6 +216,7 @@ impl Default for StPlannerParams {
             yaw_rate_th_radps: 0.2,
             d_static_th_m: 1.0,
             d_dynamic_th_m: 1.0,
+            default_weights: PlannerWeights::default(),
             scales: CostScales::default(),
             smooth_l1_eps: 1e-2,
             collision_penalty_factor: 20.0,
@@ -260,6 +263,12 @@ impl NodeParams for StPlannerParams {
         check_positive("yaw_rate_th_radps", self.yaw_rate_th_radps)?;
         check_range("d_static_th_m", self.d_static_th_m, 0.0, 10.0)?;
         check_range("d_dynamic_th_m", self.d_dynamic_th_m, 0.0, 10.0)?;
+        for (name, w) in PlannerWeights::NAMES
+            .iter()
+            .zip(self.default_weights.to_array())
+        {
+            check_range(&format!("default_weights.{name}"), w, 0.0, 1e3)?;
+        }
         let s = &self.scales;
         check_range("scales.time_per_s", s.time_per_s, 0.0, 1e6)?;
         check_range("scales.feasibility", s.feasibility, 0.0, 1e6)?;

@@ -160,6 +160,8 @@ pub struct PlannerStatus {
     /// The weighted objective at the result; NaN when no optimisation ran this cycle.
     pub cost: f64,
     pub weights: PlannerWeights,
+    /// Whether any valid weights have arrived; false means the params' defaults are in use.
+    pub weights_received: bool,
     pub goal_reached: bool,
     /// Whether the front end reached the goal (false: partial path); `None` if it did not run.
     pub front_end_reached_goal: Option<bool>,
@@ -242,6 +244,9 @@ impl PlannerStatus {
         if let Some(f) = &self.failure {
             m += &format!(" failure=\"{f}\"");
         }
+        if !self.weights_received {
+            m += " default_weights";
+        }
         if self.goal_reached {
             m += " goal_reached";
         }
@@ -286,6 +291,7 @@ pub struct PlannerState {
     plan: Option<Plan>,
     goal: Option<Goal>,
     weights: PlannerWeights,
+    weights_received: bool,
     last_replan: Option<Time>,
     consecutive_failures: u32,
     /// Totals since start, for diagnostics.
@@ -301,12 +307,18 @@ impl PlannerState {
             plan: None,
             goal: None,
             weights,
+            weights_received: false,
             last_replan: None,
             consecutive_failures: 0,
             total_replans: 0,
             total_failures: 0,
             total_rejected_inputs: 0,
         }
+    }
+
+    /// A fresh state using the params' default weights.
+    pub fn from_params(params: &StPlannerParams) -> Self {
+        Self::new(params.default_weights)
     }
 
     pub fn weights(&self) -> PlannerWeights {
@@ -534,6 +546,7 @@ impl Planner {
             terms: CostTerms::default(),
             cost: f64::NAN,
             weights: state.weights,
+            weights_received: state.weights_received,
             goal_reached: false,
             front_end_reached_goal: None,
             front_end_error: None,
@@ -552,12 +565,16 @@ impl Planner {
         if let Some(w) = input.weights {
             if !w.is_valid() {
                 status.rejected_inputs += 1;
-            } else if w != state.weights {
-                state.weights = w;
-                trigger(ReplanReason::NewWeights);
+            } else {
+                state.weights_received = true;
+                if w != state.weights {
+                    state.weights = w;
+                    trigger(ReplanReason::NewWeights);
+                }
             }
         }
         status.weights = state.weights;
+        status.weights_received = state.weights_received;
         if let Some(g) = input.goal {
             if !g.is_finite() {
                 status.rejected_inputs += 1;

@@ -425,11 +425,14 @@ fn replans_on_weights_collision_and_tracking_error() {
     assert_eq!(out.status.replan_reason, None);
     assert_eq!(out.status.source, PlanSource::Unchanged);
 
+    assert!(!out.status.weights_received && out.status.message().contains("default_weights"));
+
     // New weights: a warm-started replan.
     let mut input = world.input(Time::from_secs_f64(0.2), on_plan(0.2), None);
     input.weights = Some(PlannerWeights::uniform(0.5));
     let out = Planner::update(&params, &mut state, input);
     assert_eq!(out.status.replan_reason, Some(ReplanReason::NewWeights));
+    assert!(out.status.weights_received);
     assert!(
         out.status.warm_started && out.status.success,
         "{:?}",
