@@ -6,7 +6,9 @@ use proptest::test_runner::{Config, TestRunner};
 use crate::{RosMessage, decode, encode};
 
 /// Property: for any message, `decode(encode(m))` is `m` (compared by its Debug form, so NaN
-/// and -0.0 count as equal only when identical) and re-encodes to the same bytes.
+/// and -0.0 count as equal only when identical) and re-encodes to the same bytes; and
+/// cdr-encoding's deserializer (what ros2-client decodes with) reads the same message from
+/// those bytes, using all of them.
 fn round_trip<M: RosMessage + Arbitrary>() {
     let mut runner = TestRunner::new(Config {
         cases: 64,
@@ -17,7 +19,11 @@ fn round_trip<M: RosMessage + Arbitrary>() {
         prop_assert_eq!(&bytes[..4], &[0u8, 1, 0, 0][..]);
         let back: M = decode(&bytes).map_err(|e| TestCaseError::fail(e.to_string()))?;
         prop_assert_eq!(format!("{msg:?}"), format!("{back:?}"));
-        prop_assert_eq!(encode(&back), bytes);
+        prop_assert_eq!(&encode(&back), &bytes);
+        let (theirs, used) = cdr_encoding::from_bytes::<M, byteorder::LittleEndian>(&bytes[4..])
+            .map_err(|e| TestCaseError::fail(format!("cdr-encoding: {e}")))?;
+        prop_assert_eq!(format!("{msg:?}"), format!("{theirs:?}"));
+        prop_assert_eq!(used, bytes.len() - 4);
         Ok(())
     });
     if let Err(e) = result {
