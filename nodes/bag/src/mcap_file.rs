@@ -99,6 +99,17 @@ pub(crate) struct McapFile {
     bad_chunks: std::collections::HashSet<u64>,
 }
 
+/// What a file's summary section offers.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Summary {
+    /// Chunk indexes and statistics: nothing to scan.
+    Indexed,
+    /// No footer and summary: the file was not closed (or was cut).
+    Missing,
+    /// A closed file whose summary does not index its messages: scanned, nothing wrong.
+    Unindexed,
+}
+
 /// Why a whole file could not be used.
 #[derive(Debug)]
 pub(crate) enum OpenFailure {
@@ -147,9 +158,13 @@ impl McapFile {
             bad_chunks: Default::default(),
         };
         match f.read_summary() {
-            Ok(true) => f.has_summary = true,
-            Ok(false) => {
+            Ok(Summary::Indexed) => f.has_summary = true,
+            Ok(Summary::Missing) => {
                 report.push(path, size, 0, IssueKind::NoSummary);
+                f.scan(report);
+            }
+            Ok(Summary::Unindexed) => {
+                f.reset_index();
                 f.scan(report);
             }
             Err(reason) => {
@@ -210,20 +225,20 @@ impl McapFile {
         Ok(())
     }
 
-    /// Reads the summary section. `Ok(false)`: the file has none (not closed).
-    fn read_summary(&mut self) -> Result<bool, String> {
+    /// Reads the summary section.
+    fn read_summary(&mut self) -> Result<Summary, String> {
         let footer_len = RECORD_PREFIX + parse::FOOTER_BODY;
         if self.size < 8 + footer_len + 8 {
-            return Ok(false);
+            return Ok(Summary::Missing);
         }
         let tail = read_at(&self.file, self.size - footer_len - 8, footer_len + 8)
             .map_err(|e| e.to_string())?;
         if &tail[tail.len() - 8..] != MAGIC || tail[0] != op::FOOTER {
-            return Ok(false);
+            return Ok(Summary::Missing);
         }
         let mut c = parse::Cursor::new(&tail[1..]);
         let (Some(len), Some(summary_start)) = (c.u64(), c.u64()) else {
-            return Ok(false);
+            return Ok(Summary::Missing);
         };
         if len != parse::FOOTER_BODY {
             return Err(format!("footer length {len}, expected 20"));
@@ -231,7 +246,7 @@ impl McapFile {
         let footer_pos = self.size - footer_len - 8;
         if summary_start == 0 {
             // A closed file whose writer chose not to write a summary.
-            return Ok(false);
+            return Ok(Summary::Unindexed);
         }
         if summary_start < 8 || summary_start > footer_pos {
             return Err(format!(
@@ -268,12 +283,12 @@ impl McapFile {
         }
         let stats = match stats {
             Some(s) => s,
-            // Without statistics the counts are unknown; scanning recovers them.
-            None => return Err("no statistics record".into()),
+            // Statistics are optional; without them only a scan gives the counts.
+            None => return Ok(Summary::Unindexed),
         };
         if chunk_indexes.is_empty() && stats.message_count > 0 {
-            // Messages outside chunks: only a scan finds them.
-            return Err("messages outside chunks are not indexed".into());
+            // Messages outside chunks (rosbag2's `fastwrite` preset): only a scan finds them.
+            return Ok(Summary::Unindexed);
         }
         for ci in chunk_indexes {
             let len = ci.chunk_length.saturating_sub(RECORD_PREFIX);
@@ -301,7 +316,7 @@ impl McapFile {
             });
         }
         self.counts = stats.channel_counts;
-        Ok(true)
+        Ok(Summary::Indexed)
     }
 
     /// Walks the data section record by record. Used when the summary is missing or damaged:
@@ -828,6 +843,37 @@ mod tests {
             .map(|l| l.messages.len())
             .sum();
         (n, report)
+    }
+
+    /// rosbag2's `fastwrite` preset: no chunks, a summary without chunk indexes.
+    #[test]
+    fn unchunked_closed_file_is_scanned_without_complaint() {
+        let mut buf = std::io::Cursor::new(Vec::new());
+        {
+            let mut w = mcap::WriteOptions::new()
+                .use_chunks(false)
+                .create(&mut buf)
+                .expect("writer");
+            let s = w
+                .add_schema("std_msgs/msg/Empty", "ros2msg", b"")
+                .expect("schema");
+            let c = w
+                .add_channel(s, "/e", "cdr", &BTreeMap::new())
+                .expect("channel");
+            for i in 0..6u64 {
+                let h = mcap::records::MessageHeader {
+                    channel_id: c,
+                    sequence: i as u32,
+                    log_time: 10 - i,
+                    publish_time: 0,
+                };
+                w.write_to_known_channel(&h, &[0, 1, 0, 0]).expect("write");
+            }
+            w.finish().expect("finish");
+        }
+        let (n, report) = read(buf.get_ref());
+        assert_eq!(n, 6);
+        assert!(report.is_clean(), "{report}");
     }
 
     #[test]
