@@ -3,9 +3,12 @@
 //! ```text
 //! cargo run -p swan-leg-tracker --example evaluate_leg_tracker --release -- \
 //!     [--scene path/to/scene.yaml|junction|open31]... [--runs 3] [--seconds 60] [--seed 7] \
-//!     [--set tracking.process_noise_m2ps3=2.0]...
+//!     [--set tracking.process_noise_m2ps3=2.0]... [--single] [--resolution-deg 0.25] \
+//!     [--rate 25] [--range-max 5.6] [--noise 0.02] [--mixed 0.3]
 //! ```
 //!
+//! `--single` keeps only the front lidar; the lidar options change both lidars (rates must
+//! divide the 50 Hz physics rate); `--mixed` adds mixed pixels at that share of depth edges.
 //! Without `--scene`, the paper's four scenes of `params/scenes/` (training world, test
 //! scenes 1-3). `junction` and `open31` are the generated scenes the training program uses.
 //!
@@ -36,6 +39,12 @@ struct Args {
     runs: u64,
     seconds: f64,
     seed: u64,
+    resolution_deg: Option<f64>,
+    rate_hz: Option<f64>,
+    range_max_m: Option<f64>,
+    noise_m: Option<f64>,
+    mixed: f64,
+    single: bool,
     /// `key=value` overrides of the tracker parameters (dotted keys, JSON or plain values).
     overrides: Vec<(String, String)>,
 }
@@ -47,20 +56,35 @@ fn parse_args() -> Result<Args> {
         seconds: 60.0,
         seed: 7,
         overrides: Vec::new(),
+        resolution_deg: None,
+        rate_hz: None,
+        range_max_m: None,
+        noise_m: None,
+        mixed: 0.0,
+        single: false,
     };
     let mut it = std::env::args().skip(1);
     while let Some(k) = it.next() {
+        if k == "--single" {
+            a.single = true;
+            continue;
+        }
         let v = it.next().with_context(|| format!("{k} needs a value"))?;
         match k.as_str() {
             "--scene" => a.scenes.push(v),
             "--runs" => a.runs = v.parse().context("--runs")?,
             "--seconds" => a.seconds = v.parse().context("--seconds")?,
             "--seed" => a.seed = v.parse().context("--seed")?,
+            "--resolution-deg" => a.resolution_deg = Some(v.parse().context("--resolution-deg")?),
+            "--rate" => a.rate_hz = Some(v.parse().context("--rate")?),
+            "--range-max" => a.range_max_m = Some(v.parse().context("--range-max")?),
+            "--noise" => a.noise_m = Some(v.parse().context("--noise")?),
+            "--mixed" => a.mixed = v.parse().context("--mixed")?,
             "--set" => {
                 let (key, value) = v.split_once('=').context("--set needs key=value")?;
                 a.overrides.push((key.to_string(), value.to_string()));
             }
-            _ => bail!("unknown argument {k} (known: --scene, --runs, --seconds, --seed, --set)"),
+            _ => bail!("unknown argument {k} (see the doc comment)"),
         }
     }
     if a.scenes.is_empty() {
@@ -71,6 +95,34 @@ fn parse_args() -> Result<Args> {
             .collect();
     }
     Ok(a)
+}
+
+impl Args {
+    fn sensors(&self) -> Result<simrun::SensorSetup> {
+        let mut s = simrun::SensorSetup::default();
+        if self.single {
+            s.lidars.truncate(1);
+        }
+        for l in &mut s.lidars {
+            if let Some(r) = self.resolution_deg {
+                l.beams = (l.fov_rad / r.to_radians()).round() as i64 + 1;
+            }
+            if let Some(r) = self.rate_hz {
+                l.rate_hz = r;
+            }
+            if let Some(r) = self.range_max_m {
+                l.range_max_m = r;
+            }
+            if let Some(n) = self.noise_m {
+                l.range_noise_std_m = n;
+            }
+            l.check().map_err(|e| {
+                anyhow::anyhow!("lidar {} = {}: allowed {}", e.key, e.value, e.allowed)
+            })?;
+        }
+        s.mixed_pixel_probability = self.mixed;
+        Ok(s)
+    }
 }
 
 fn print_region(name: &str, r: &RegionMetrics) {
@@ -94,21 +146,19 @@ fn print_region(name: &str, r: &RegionMetrics) {
 fn main() -> Result<()> {
     let args = parse_args()?;
     let params = with_overrides(&args.overrides)?;
+    let sensors = args.sensors()?;
     for scene in &args.scenes {
         let mut scores = simrun::Scores::default();
-        let mut time_offset = 0.0;
         for run_i in 0..args.runs {
             let world = simrun::load_scene(scene)?;
             simrun::evaluate_run(
                 &params,
+                &sensors,
                 world,
                 args.seed + run_i,
                 args.seconds,
-                run_i,
-                time_offset,
                 &mut scores,
             )?;
-            time_offset += args.seconds + 1.0;
         }
         let s = scores.acc.summary();
         let name = std::path::Path::new(scene)

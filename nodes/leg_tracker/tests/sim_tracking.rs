@@ -16,11 +16,10 @@ fn shipped_model_tracks_the_training_world() {
     let mut scores = simrun::Scores::default();
     simrun::evaluate_run(
         &LegTrackerParams::default(),
+        &simrun::SensorSetup::default(),
         world,
         11,
         60.0,
-        0,
-        0.0,
         &mut scores,
     )
     .expect("run");

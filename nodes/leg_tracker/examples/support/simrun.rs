@@ -11,6 +11,7 @@ use std::f64::consts::PI;
 use std::path::Path;
 use swan_common::{DVec2, Footprint, Pose2, Time};
 use swan_leg_tracker::metrics::{Frame, Hypothesis, MotAccumulator, TruthPerson};
+use swan_leg_tracker::training::add_mixed_pixels;
 use swan_leg_tracker::{LegTrackerParams, State, update};
 use swan_sim::crowd::{self, CrowdParams, CrowdState, RobotObstacle};
 use swan_sim::geom::Segment;
@@ -386,6 +387,23 @@ impl SimRun {
     }
 }
 
+/// The lidars of an evaluation run, and edge effects added to their scans.
+pub struct SensorSetup {
+    pub lidars: Vec<LidarParams>,
+    /// Probability of a mixed pixel at each depth edge (`training::add_mixed_pixels`).
+    pub mixed_pixel_probability: f64,
+}
+
+impl Default for SensorSetup {
+    /// The simulator's two default lidars, no mixed pixels.
+    fn default() -> Self {
+        Self {
+            lidars: vec![LidarParams::default_front(), LidarParams::default_rear()],
+            mixed_pixel_probability: 0.0,
+        }
+    }
+}
+
 /// Accumulated scores of evaluation runs.
 pub struct Scores {
     /// Against the simulator's instantaneous velocities.
@@ -394,6 +412,10 @@ pub struct Scores {
     pub acc_smooth: MotAccumulator,
     pub update_us: u128,
     pub updates: u64,
+    /// Runs scored so far; keeps identities of different runs apart.
+    pub runs: u64,
+    /// Where the next run starts on the scoring clock, seconds.
+    pub time_offset_s: f64,
 }
 
 impl Default for Scores {
@@ -403,27 +425,32 @@ impl Default for Scores {
             acc_smooth: MotAccumulator::standard(),
             update_us: 0,
             updates: 0,
+            runs: 0,
+            time_offset_s: 0.0,
         }
     }
 }
 
-/// One evaluation run: the robot drives at 0.8 m/s through `world` with the two default
-/// lidars; every scan goes to the tracker as it arrives, and at every front scan after the
+/// One evaluation run: the robot drives at 0.8 m/s through `world` with `sensors`; every scan goes to the tracker as it arrives, and at every front scan after the
 /// first 2 s the confirmed people are scored. A person hit by fewer than 3 beams in the
 /// latest scans of both lidars is not visible (neither a miss nor, if tracked, a false
-/// positive). `run_i` keeps identities of different runs apart; `time_offset_s` places the
-/// run after the previous ones on the scoring clock.
+/// positive). Runs scored into the same `scores` follow each other on its clock.
 pub fn evaluate_run(
     params: &LegTrackerParams,
+    sensors: &SensorSetup,
     world: World,
     seed: u64,
     seconds: f64,
-    run_i: u64,
-    time_offset_s: f64,
     scores: &mut Scores,
 ) -> anyhow::Result<()> {
-    let ids = 1_000_000 * run_i;
-    let lidars = vec![LidarParams::default_front(), LidarParams::default_rear()];
+    let ids = 1_000_000 * scores.runs;
+    let time_offset_s = scores.time_offset_s;
+    let lidars = sensors.lidars.clone();
+    let mut edge_rng = ChaCha8Rng::seed_from_u64(seed ^ 0x5eed);
+    let front = lidars
+        .first()
+        .map(|l| l.frame_id.clone())
+        .unwrap_or_default();
     let mounts: Vec<_> = lidars
         .iter()
         .map(|l| (l.frame_id.clone(), l.mount_pose()))
@@ -439,7 +466,22 @@ pub fn evaluate_run(
         let scans = run.step();
         let t = Time::from_secs_f64(run.t_s);
         state.push_odometry(params, t, run.robot);
-        for ls in scans {
+        for mut ls in scans {
+            if sensors.mixed_pixel_probability > 0.0 {
+                let mut labels = tracker_labels(&ls.labels);
+                add_mixed_pixels(
+                    &mut ls.scan,
+                    &mut labels,
+                    sensors.mixed_pixel_probability,
+                    &mut edge_rng,
+                );
+                // A blended beam hit no one: it no longer counts towards visibility.
+                for (l, t) in ls.labels.iter_mut().zip(&labels) {
+                    if *t == swan_leg_tracker::training::BeamLabel::Unknown {
+                        *l = SimLabel::NoReturn;
+                    }
+                }
+            }
             let mut per_person = HashMap::new();
             for &l in &ls.labels {
                 if let SimLabel::Leg { person_id, .. } = l {
@@ -452,7 +494,7 @@ pub fn evaluate_run(
             let out = update(params, &mut state, std::slice::from_ref(&ls.scan));
             scores.update_us += t0.elapsed().as_micros();
             scores.updates += 1;
-            if frame_id != "laser_front" || run.t_s < 2.0 {
+            if frame_id != front || run.t_s < 2.0 {
                 continue;
             }
             let age: HashMap<u64, f64> = out.tracks.iter().map(|t| (t.id, t.age_s)).collect();
@@ -507,5 +549,7 @@ pub fn evaluate_run(
             scores.acc_smooth.add_frame(&frame);
         }
     }
+    scores.runs += 1;
+    scores.time_offset_s += seconds + 1.0;
     Ok(())
 }
