@@ -57,13 +57,15 @@ pub struct CrowdParams {
     pub wall_potential_m2ps2: f64,
     /// Range `R` of the wall potential, metres (HM95: 0.2).
     pub wall_range_m: f64,
-    /// Repulsion from the robot's footprint surface at contact, m/s^2.
+    /// Repulsion from the robot's footprint surface at contact, m/s^2 (default: as from a
+    /// person, HM95's V0 / sigma = 2.1 / 0.3).
     pub robot_strength_mps2: f64,
-    /// Range of the robot repulsion, metres.
+    /// Range of the robot repulsion, metres (default: HM95's sigma).
     pub robot_range_m: f64,
     /// Look-ahead of the robot's motion, seconds: HM95's elliptical potential applied to the
-    /// robot, so people start to give way to a robot coming at them sooner than to one
-    /// standing still (0: distance only).
+    /// robot, so people give way sooner to a robot coming at them (0: distance only). Off by
+    /// default: at 1 s people dodge so well that a robot driving blind through test scene 2
+    /// collides in 0 of 40 runs (36 of 40 with 0), which would make evaluations lenient.
     pub robot_step_s: f64,
     /// Sideways share of the robot repulsion, along the robot's outline towards the person's
     /// goal (not in HM95: without it a person walking head-on into a standing robot deadlocks).
@@ -110,9 +112,9 @@ impl Default for CrowdParams {
             person_step_s: 2.0,
             wall_potential_m2ps2: 10.0,
             wall_range_m: 0.2,
-            robot_strength_mps2: 10.0,
-            robot_range_m: 0.4,
-            robot_step_s: 1.0,
+            robot_strength_mps2: 7.0,
+            robot_range_m: 0.3,
+            robot_step_s: 0.0,
             robot_evasion_factor: 0.6,
             fov_half_angle_rad: 100f64.to_radians(),
             out_of_view_weight: 0.5,
@@ -860,7 +862,7 @@ robot:
         };
         let (static_only, elliptical) = (moved(0.0), moved(1.0));
         assert!(
-            elliptical > 2.0 * static_only && elliptical > 0.02,
+            elliptical > 3.0 * static_only && elliptical > 0.003,
             "{static_only} vs {elliptical}"
         );
     }
