@@ -120,6 +120,13 @@ fn power_loss_keeps_everything_flushed() {
     }
     // No close, no drop: the process dies with the last chunk still in memory.
     std::mem::forget(w);
+    // metadata.yaml already lists the file being written.
+    let meta = swan_bag::BagMetadata::read(&dir).expect("metadata.yaml written at start");
+    assert_eq!(meta.relative_file_paths, vec!["bag_0.mcap"]);
+    assert_eq!(
+        meta.topics_with_message_count[0].topic_metadata.name,
+        "/scan"
+    );
     let mut r = BagReader::open(&dir).expect("open");
     assert!(
         r.report()
@@ -380,4 +387,41 @@ fn regression_chunk_size_overflow() {
         let _ = m.decode::<swan_msgs::sensor_msgs::LaserScan>();
     }
     let _ = it.report().to_string();
+}
+
+/// The crash-safety bound: a chunk never spans more than `chunk_max_duration_ns` of log time,
+/// so a power loss at a low data rate costs at most that much.
+#[test]
+fn chunks_close_after_their_maximum_duration() {
+    let tmp = tempfile::tempdir().expect("tmp");
+    let dir = tmp.path().join("bag");
+    let mut w = BagWriter::create(
+        &dir,
+        WriterOptions {
+            chunk_max_duration_ns: 500_000_000,
+            sync_chunks: false,
+            ..Default::default()
+        },
+    )
+    .expect("create");
+    // 10 Hz small messages for 3 s: far below the 1 MiB chunk size.
+    for i in 0..30 {
+        w.write(
+            "/cmd_vel",
+            &[QosProfile::reliable()],
+            scan_time(i),
+            &twist(i),
+        )
+        .expect("write");
+    }
+    w.close().expect("close");
+    let bytes = std::fs::read(only_mcap(&dir)).expect("read");
+    let cs = chunks(&bytes);
+    // Each chunk takes the messages of 0.5 s and closes with the one that reaches it: 0.6 s.
+    assert_eq!(cs.len(), 5, "chunks for 3 s of messages");
+    for (at, _) in cs {
+        let start = u64::from_le_bytes(bytes[at + 9..at + 17].try_into().expect("8"));
+        let end = u64::from_le_bytes(bytes[at + 17..at + 25].try_into().expect("8"));
+        assert!(end - start <= 500_000_000, "chunk spans {} ns", end - start);
+    }
 }
