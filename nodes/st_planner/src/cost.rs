@@ -125,6 +125,13 @@ pub struct FootprintModel {
     pub circle_offsets_m: Vec<f64>,
     /// Radius of the covering circles, metres.
     pub circle_radius_m: f64,
+    /// Pedestrian polygon (empty: exact disc): vertex directions scaled so that a person of
+    /// radius `r` is the polygon circumscribing the disc, with vertices at `c + r * v_k`.
+    pub polygon_vertices: Vec<DVec2>,
+    /// Outward unit edge normals of that polygon (its apothem is `r`).
+    pub polygon_normals: Vec<DVec2>,
+    /// Circumradius over radius of a person's shape (1 for the disc).
+    pub person_reach_factor: f64,
 }
 
 impl FootprintModel {
@@ -139,6 +146,22 @@ impl FootprintModel {
         };
         let step = len / n as f64;
         let half = DVec2::new(0.5 * len, 0.5 * f.width_m);
+        let sides = params.pedestrian_polygon_sides.clamp(0, 64) as usize;
+        let (polygon_vertices, polygon_normals, person_reach_factor) = if sides >= 3 {
+            let half_angle = std::f64::consts::PI / sides as f64;
+            let scale = 1.0 / half_angle.cos();
+            (
+                (0..sides)
+                    .map(|k| DVec2::from_angle(2.0 * half_angle * k as f64) * scale)
+                    .collect(),
+                (0..sides)
+                    .map(|k| DVec2::from_angle(2.0 * half_angle * k as f64 + half_angle))
+                    .collect(),
+                scale,
+            )
+        } else {
+            (Vec::new(), Vec::new(), 1.0)
+        };
         Self {
             centre_offset_m: 0.5 * (f.front_m - f.rear_m),
             half_extent_m: half,
@@ -147,7 +170,72 @@ impl FootprintModel {
                 .map(|k| -f.rear_m + (k as f64 + 0.5) * step)
                 .collect(),
             circle_radius_m: (0.25 * step * step + half.y * half.y).sqrt(),
+            polygon_vertices,
+            polygon_normals,
+            person_reach_factor,
         }
+    }
+
+    /// Signed distance between the rectangle at `(p, h)` and a person of radius `radius` at
+    /// `centre` (a disc, or the polygon of `pedestrian_polygon_sides`), with the gradients with
+    /// respect to the person's centre and the heading vector (for `p`: minus the first).
+    ///
+    /// The polygon distance is the exact separating-axis value: the largest gap over the
+    /// rectangle's and the polygon's face normals. It is the true signed distance when the
+    /// shapes overlap and a lower bound (conservative) when the closest features are two
+    /// vertices; its gradient is that of the maximising axis (a subgradient at ties).
+    #[inline]
+    pub fn person_distance(
+        &self,
+        p: DVec2,
+        h: DVec2,
+        centre: DVec2,
+        radius: f64,
+    ) -> (f64, DVec2, DVec2) {
+        if self.polygon_vertices.is_empty() {
+            return self.disc_distance(p, h, centre, radius);
+        }
+        let w = centre - p;
+        let n = DVec2::new(-h.y, h.x);
+        let (a, b) = (self.half_extent_m.x, self.half_extent_m.y);
+        let cx = self.centre_offset_m;
+        let mut best = (f64::NEG_INFINITY, DVec2::ZERO, DVec2::ZERO);
+        for (along_heading, sigma) in [(true, 1.0), (true, -1.0), (false, 1.0), (false, -1.0)] {
+            let u = if along_heading { sigma * h } else { sigma * n };
+            // The polygon's vertex reaching furthest back toward the rectangle face.
+            let mut support = f64::NEG_INFINITY;
+            let mut vk = DVec2::ZERO;
+            for &v in &self.polygon_vertices {
+                let val = -u.dot(v);
+                if val > support {
+                    support = val;
+                    vk = v;
+                }
+            }
+            let (gap, g_h) = if along_heading {
+                (
+                    sigma * (h.dot(w) - cx) - a - radius * support,
+                    sigma * w + radius * sigma * vk,
+                )
+            } else {
+                (
+                    sigma * n.dot(w) - b - radius * support,
+                    sigma * DVec2::new(w.y, -w.x) + radius * sigma * DVec2::new(vk.y, -vk.x),
+                )
+            };
+            if gap > best.0 {
+                best = (gap, u, g_h);
+            }
+        }
+        for &u in &self.polygon_normals {
+            let (uh, un) = (u.dot(h), u.dot(n));
+            let gap = -u.dot(w) + cx * uh - a * uh.abs() - b * un.abs() - radius;
+            if gap > best.0 {
+                let g_h = cx * u - a * uh.signum() * u - b * un.signum() * DVec2::new(u.y, -u.x);
+                best = (gap, -u, g_h);
+            }
+        }
+        best
     }
 
     /// Signed distance between the rectangle at `(p, h)` and a disc, with the gradients with
@@ -431,7 +519,7 @@ impl<'a> Problem<'a> {
                 for (idx, person) in self.people.iter().enumerate() {
                     let a = person.at(t_start);
                     let b = person.at(t_start + dur);
-                    let g = grow + person.radius_m;
+                    let g = grow + person.radius_m * fp.person_reach_factor;
                     if a.min(b).cmple(hi + g).all() && a.max(b).cmpge(lo - g).all() {
                         near.push(idx);
                     }
@@ -527,11 +615,12 @@ impl<'a> Problem<'a> {
                         for &idx in &near {
                             let person = &self.people[idx];
                             let cp = person.at(t_abs);
-                            let lim = reach + person.radius_m;
+                            let lim = reach + person.radius_m * fp.person_reach_factor;
                             if (cp - centre).length_squared() >= lim * lim {
                                 continue;
                             }
-                            let (d, g_centre, g_h) = fp.disc_distance(pos, h, cp, person.radius_m);
+                            let (d, g_centre, g_h) =
+                                fp.person_distance(pos, h, cp, person.radius_m);
                             let x = p.d_dynamic_th_m - d;
                             if x > 0.0 {
                                 let (l, dl) = clearance_penalty(x, d, eps, k_coll, hard);
@@ -827,7 +916,7 @@ mod tests {
                 let trap = if j == 0 || j == k { 0.5 } else { 1.0 };
                 for person in &s.people {
                     let (d, _, _) =
-                        fp.disc_distance(st.position_m, h, person.at(t0 + t), person.radius_m);
+                        fp.person_distance(st.position_m, h, person.at(t0 + t), person.radius_m);
                     let x = s.params.d_dynamic_th_m - d;
                     if x > 0.0 {
                         let (l, _) = clearance_penalty(
@@ -900,6 +989,43 @@ mod tests {
             PlannerWeights::default(),
             true,
         );
+    }
+
+    /// With polygon pedestrians (octagons), `J_h`'s gradient matches too.
+    #[test]
+    fn gradient_dynamic_octagons() {
+        let mut s = scene(0.8);
+        s.params.pedestrian_polygon_sides = 8;
+        check_gradient_in(
+            s,
+            only(|m| m.dynamic_obstacle = true),
+            PlannerWeights::default(),
+            true,
+        );
+    }
+
+    proptest! {
+        /// The polygon distance is bounded by the disc distance: the circumscribing n-gon lies
+        /// between the disc and the disc grown by `r (1/cos(pi/n) - 1)`, and the SAT value
+        /// never exceeds the true distance (for separated shapes it may undercut it: vertex to
+        /// vertex, the face-normal gaps are shorter than the distance, which is conservative).
+        #[test]
+        fn polygon_distance_brackets_disc(
+            x in -3.0..3.0f64, y in -3.0..3.0f64, yaw in -3.2..3.2f64, r in 0.1..0.5f64, n in 3i64..16,
+        ) {
+            let params = StPlannerParams { pedestrian_polygon_sides: n, ..Default::default() };
+            let fp = FootprintModel::new(&params);
+            let h = DVec2::from_angle(yaw);
+            let c = DVec2::new(x, y);
+            let (d_disc, _, _) = fp.disc_distance(DVec2::ZERO, h, c, r);
+            let (d_poly, _, _) = fp.person_distance(DVec2::ZERO, h, c, r);
+            prop_assert!(d_poly <= d_disc + 1e-9, "poly {d_poly} > disc {d_disc}");
+            let grow = r * (fp.person_reach_factor - 1.0);
+            // Overlapping shapes: SAT is the exact penetration, within the grown disc's.
+            if d_disc < -0.05 {
+                prop_assert!(d_poly >= d_disc - grow - 1e-9, "poly {d_poly}, disc {d_disc}");
+            }
+        }
     }
 
     /// The curvature part of `J_f` alone (speed and acceleration thresholds out of reach) on a

@@ -27,6 +27,10 @@ pub struct StPlannerParams {
     pub d_dynamic_th_m: f64,
     /// Weights used until the policy sends some (the paper's balanced baseline: all 1).
     pub default_weights: PlannerWeights,
+    /// Pedestrian shape for `J_h` and the collision check: 0 = the exact disc of the person's
+    /// radius; 3..=32 = a regular polygon of that many sides circumscribing the disc (the
+    /// paper's polygons; exact separating-axis distance).
+    pub pedestrian_polygon_sides: i64,
     /// Base scales: the objective is `J_u + sum_k w_k * scale_k * J_k`, so weights of 1 give
     /// the balanced planner. See the README for how they were chosen.
     pub scales: CostScales,
@@ -217,6 +221,7 @@ impl Default for StPlannerParams {
             d_static_th_m: 1.0,
             d_dynamic_th_m: 1.0,
             default_weights: PlannerWeights::default(),
+            pedestrian_polygon_sides: 0,
             scales: CostScales::default(),
             smooth_l1_eps: 1e-2,
             collision_penalty_factor: 20.0,
@@ -268,6 +273,14 @@ impl NodeParams for StPlannerParams {
             .zip(self.default_weights.to_array())
         {
             check_range(&format!("default_weights.{name}"), w, 0.0, 1e3)?;
+        }
+        if self.pedestrian_polygon_sides != 0 {
+            check_range_int(
+                "pedestrian_polygon_sides",
+                self.pedestrian_polygon_sides,
+                3,
+                32,
+            )?;
         }
         let s = &self.scales;
         check_range("scales.time_per_s", s.time_per_s, 0.0, 1e6)?;

@@ -385,7 +385,7 @@ pub fn first_collision(
         if rel <= people_horizon_s {
             for &(id, person) in people {
                 let c = person.at(rel);
-                let (d, _, _) = fp.disc_distance(p, heading, c, person.radius_m);
+                let (d, _, _) = fp.person_distance(p, heading, c, person.radius_m);
                 if d < margin {
                     return Some(Collision {
                         time_s: rel,

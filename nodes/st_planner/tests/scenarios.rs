@@ -189,6 +189,22 @@ fn head_on_pedestrian_in_corridor() {
     );
     assert!(min_wall > 0.0, "touched the wall: clearance {min_wall}");
     assert_eq!(failures, 0);
+
+    // The same with the paper's polygon pedestrians (octagons).
+    let params = StPlannerParams {
+        pedestrian_polygon_sides: 8,
+        ..Default::default()
+    };
+    let (last, min_person, _, failures, reached) = closed_loop(&params, &world, robot, goal, 25.0);
+    assert!(
+        reached && failures == 0,
+        "octagons: robot at {:?}",
+        last.pose
+    );
+    assert!(
+        min_person > 0.0,
+        "octagons: touched the pedestrian: {min_person}"
+    );
 }
 
 #[test]
