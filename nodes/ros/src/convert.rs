@@ -1,8 +1,13 @@
 //! Wire messages <-> domain types, once, at the edge. Incoming messages are checked here, so a
 //! core never sees a NaN stamp or a scan whose arrays disagree.
 
-use swan_common::{PlannerWeights, Scan, Time, WeightSource};
+use swan_common::{DVec2, Person, PlannerWeights, Pose2, Scan, Time, WeightSource};
 use swan_msgs::builtin_interfaces::Time as TimeMsg;
+use swan_msgs::geometry_msgs::{
+    Point, Pose, PoseStamped, Quaternion, Transform, TransformStamped, Vector3,
+};
+use swan_msgs::nav_msgs::Odometry;
+use swan_msgs::people_msgs::{People, Person as PersonMsg};
 use swan_msgs::sensor_msgs::LaserScan;
 use swan_msgs::std_msgs::Header;
 use swan_msgs::swan_msgs::PlannerWeights as WeightsMsg;
@@ -185,9 +190,300 @@ pub fn weights_to_msg(
     }
 }
 
+/// A planar heading as the rotation about z.
+pub fn quaternion_from_yaw(yaw_rad: f64) -> Quaternion {
+    let (s, c) = (0.5 * yaw_rad).sin_cos();
+    Quaternion {
+        x: 0.0,
+        y: 0.0,
+        z: s,
+        w: c,
+    }
+}
+
+/// The heading (rotation about z) of a quaternion; roll and pitch are ignored, as a planar
+/// robot must. The quaternion need not be normalised, but must not be zero or non-finite.
+pub fn yaw_from_quaternion(q: &Quaternion, type_name: &'static str) -> Result<f64, ConvertError> {
+    let norm2 = q.x * q.x + q.y * q.y + q.z * q.z + q.w * q.w;
+    if !(norm2.is_finite() && norm2 > 1e-12) {
+        return Err(ConvertError::BadField {
+            type_name,
+            field: "orientation",
+            value: format!("({}, {}, {}, {})", q.x, q.y, q.z, q.w),
+            allowed: "a finite, non-zero quaternion",
+        });
+    }
+    Ok((2.0 * (q.w * q.z + q.x * q.y)).atan2(1.0 - 2.0 * (q.y * q.y + q.z * q.z)))
+}
+
+pub fn pose_to_msg(p: &Pose2) -> Pose {
+    Pose {
+        position: Point {
+            x: p.x_m,
+            y: p.y_m,
+            z: 0.0,
+        },
+        orientation: quaternion_from_yaw(p.yaw_rad),
+    }
+}
+
+/// A planar pose from the wire: finite position and a usable orientation.
+pub fn pose_from_msg(m: &Pose, type_name: &'static str) -> Result<Pose2, ConvertError> {
+    let x = check_finite(type_name, "position.x", m.position.x)?;
+    let y = check_finite(type_name, "position.y", m.position.y)?;
+    Ok(Pose2::new(
+        x,
+        y,
+        yaw_from_quaternion(&m.orientation, type_name)?,
+    ))
+}
+
+pub fn pose_stamped_to_msg(stamp: Time, frame_id: &str, p: &Pose2) -> PoseStamped {
+    PoseStamped {
+        header: header(stamp, frame_id),
+        pose: pose_to_msg(p),
+    }
+}
+
+/// `(stamp, frame, pose)` of a goal or waypoint.
+pub fn pose_stamped_from_msg(m: &PoseStamped) -> Result<(Time, String, Pose2), ConvertError> {
+    let pose = pose_from_msg(&m.pose, "geometry_msgs/PoseStamped")?;
+    Ok((
+        time_from_msg(&m.header.stamp),
+        m.header.frame_id.clone(),
+        pose,
+    ))
+}
+
+/// `child` placed at `p` in `parent`, as a tf transform.
+pub fn transform_to_msg(stamp: Time, parent: &str, child: &str, p: &Pose2) -> TransformStamped {
+    TransformStamped {
+        header: header(stamp, parent),
+        child_frame_id: child.to_string(),
+        transform: Transform {
+            translation: Vector3 {
+                x: p.x_m,
+                y: p.y_m,
+                z: 0.0,
+            },
+            rotation: quaternion_from_yaw(p.yaw_rad),
+        },
+    }
+}
+
+/// `(parent, child, pose of child in parent)` of a tf transform.
+pub fn transform_from_msg(m: &TransformStamped) -> Result<(String, String, Pose2), ConvertError> {
+    const TF: &str = "geometry_msgs/TransformStamped";
+    let x = check_finite(TF, "transform.translation.x", m.transform.translation.x)?;
+    let y = check_finite(TF, "transform.translation.y", m.transform.translation.y)?;
+    let yaw = yaw_from_quaternion(&m.transform.rotation, TF)?;
+    Ok((
+        m.header.frame_id.clone(),
+        m.child_frame_id.clone(),
+        Pose2::new(x, y, yaw),
+    ))
+}
+
+/// Odometry of a planar base: pose in `frame_id`, forward speed and yaw rate in `child_frame_id`.
+pub fn odometry_to_msg(
+    stamp: Time,
+    frame_id: &str,
+    child_frame_id: &str,
+    pose: &Pose2,
+    speed_mps: f64,
+    yaw_rate_radps: f64,
+) -> Odometry {
+    let mut m = Odometry {
+        header: header(stamp, frame_id),
+        child_frame_id: child_frame_id.to_string(),
+        ..Odometry::default()
+    };
+    m.pose.pose = pose_to_msg(pose);
+    m.twist.twist.linear.x = speed_mps;
+    m.twist.twist.angular.z = yaw_rate_radps;
+    m
+}
+
+/// A planar odometry reading from the wire.
+#[derive(Debug, Clone, PartialEq)]
+pub struct OdometryReading {
+    pub stamp: Time,
+    pub frame_id: String,
+    pub child_frame_id: String,
+    pub pose: Pose2,
+    /// Velocity of the base in its own frame (x forward, y left), m/s.
+    pub velocity_mps: DVec2,
+    pub yaw_rate_radps: f64,
+}
+
+pub fn odometry_from_msg(m: &Odometry) -> Result<OdometryReading, ConvertError> {
+    const ODOM: &str = "nav_msgs/Odometry";
+    let pose = pose_from_msg(&m.pose.pose, ODOM)?;
+    let vx = check_finite(ODOM, "twist.twist.linear.x", m.twist.twist.linear.x)?;
+    let vy = check_finite(ODOM, "twist.twist.linear.y", m.twist.twist.linear.y)?;
+    let wz = check_finite(ODOM, "twist.twist.angular.z", m.twist.twist.angular.z)?;
+    Ok(OdometryReading {
+        stamp: time_from_msg(&m.header.stamp),
+        frame_id: m.header.frame_id.clone(),
+        child_frame_id: m.child_frame_id.clone(),
+        pose,
+        velocity_mps: DVec2::new(vx, vy),
+        yaw_rate_radps: wz,
+    })
+}
+
+/// People for the wire; each person's id is its `name`, and the body radius travels as the
+/// tag `radius_m` (people_msgs has no field for it).
+pub fn people_to_msg(stamp: Time, frame_id: &str, people: &[Person]) -> People {
+    People {
+        header: header(stamp, frame_id),
+        people: people
+            .iter()
+            .map(|p| PersonMsg {
+                name: p.id.to_string(),
+                position: Point {
+                    x: p.position_m.x,
+                    y: p.position_m.y,
+                    z: 0.0,
+                },
+                velocity: Point {
+                    x: p.velocity_mps.x,
+                    y: p.velocity_mps.y,
+                    z: 0.0,
+                },
+                reliability: p.reliability,
+                tagnames: vec!["radius_m".into()],
+                tags: vec![format!("{}", p.radius_m)],
+            })
+            .collect(),
+    }
+}
+
+/// People from the wire. A person whose position or velocity is not finite is dropped and
+/// counted in the second value; names that are not numbers get ids from their position in the
+/// list (offset past `u32::MAX`, so they cannot collide with numeric names), and a missing or
+/// bad `radius_m` tag gives `default_radius_m`.
+pub fn people_from_msg(m: &People, default_radius_m: f64) -> (Time, String, Vec<Person>, usize) {
+    let mut dropped = 0;
+    let mut out = Vec::with_capacity(m.people.len());
+    for (i, p) in m.people.iter().enumerate() {
+        let pos = DVec2::new(p.position.x, p.position.y);
+        let vel = DVec2::new(p.velocity.x, p.velocity.y);
+        if !(pos.is_finite() && vel.is_finite()) {
+            dropped += 1;
+            continue;
+        }
+        let radius_m = p
+            .tagnames
+            .iter()
+            .position(|t| t == "radius_m")
+            .and_then(|k| p.tags.get(k))
+            .and_then(|v| v.parse::<f64>().ok())
+            .filter(|r| r.is_finite() && *r > 0.0 && *r < 5.0)
+            .unwrap_or(default_radius_m);
+        let reliability = if p.reliability.is_finite() {
+            p.reliability.clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
+        out.push(Person {
+            id: p
+                .name
+                .parse::<u64>()
+                .unwrap_or(u64::from(u32::MAX) + i as u64),
+            position_m: pos,
+            velocity_mps: vel,
+            radius_m,
+            reliability,
+        });
+    }
+    (
+        time_from_msg(&m.header.stamp),
+        m.header.frame_id.clone(),
+        out,
+        dropped,
+    )
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn poses_transforms_and_odometry_round_trip() {
+        for yaw in [-3.0, -1.0, 0.0, 0.5, 3.1] {
+            let p = Pose2::new(1.5, -2.0, yaw);
+            let back = pose_from_msg(&pose_to_msg(&p), "t").expect("valid");
+            assert!((back.x_m - 1.5).abs() < 1e-12 && (back.yaw_rad - yaw).abs() < 1e-12);
+            let (parent, child, q) =
+                transform_from_msg(&transform_to_msg(Time::ZERO, "odom", "base_link", &p))
+                    .expect("valid");
+            assert_eq!((parent.as_str(), child.as_str()), ("odom", "base_link"));
+            assert!((q.yaw_rad - yaw).abs() < 1e-12);
+            let o = odometry_from_msg(&odometry_to_msg(
+                Time::from_nanos(5),
+                "odom",
+                "base_link",
+                &p,
+                0.7,
+                -0.2,
+            ))
+            .expect("valid");
+            assert_eq!(o.stamp, Time::from_nanos(5));
+            assert_eq!(o.velocity_mps, DVec2::new(0.7, 0.0));
+            assert_eq!(o.yaw_rate_radps, -0.2);
+        }
+        let mut bad = pose_to_msg(&Pose2::IDENTITY);
+        bad.orientation = Quaternion {
+            x: 0.0,
+            y: 0.0,
+            z: 0.0,
+            w: 0.0,
+        };
+        assert!(pose_from_msg(&bad, "geometry_msgs/Pose").is_err());
+        bad.orientation = Quaternion::IDENTITY;
+        bad.position.x = f64::NAN;
+        let e = pose_from_msg(&bad, "geometry_msgs/Pose").expect_err("nan");
+        assert!(e.to_string().contains("position.x"), "{e}");
+    }
+
+    #[test]
+    fn people_round_trip_and_bad_people_are_dropped() {
+        let people = vec![Person {
+            id: 7,
+            position_m: DVec2::new(1.0, 2.0),
+            velocity_mps: DVec2::new(-0.5, 0.25),
+            radius_m: 0.3,
+            reliability: 1.0,
+        }];
+        let mut m = people_to_msg(Time::from_nanos(9), "odom", &people);
+        let (t, frame, back, dropped) = people_from_msg(&m, 0.25);
+        assert_eq!(
+            (t, frame.as_str(), dropped),
+            (Time::from_nanos(9), "odom", 0)
+        );
+        assert_eq!(back, people);
+        m.people.push(PersonMsg {
+            name: "legs_3".into(),
+            position: Point {
+                x: f64::NAN,
+                y: 0.0,
+                z: 0.0,
+            },
+            ..PersonMsg::default()
+        });
+        m.people.push(PersonMsg {
+            name: "legs_4".into(),
+            reliability: f64::NAN,
+            ..PersonMsg::default()
+        });
+        let (_, _, back, dropped) = people_from_msg(&m, 0.25);
+        assert_eq!(dropped, 1);
+        assert_eq!(back.len(), 2);
+        assert_eq!(back[1].radius_m, 0.25);
+        assert_eq!(back[1].reliability, 0.0);
+        assert!(back[1].id > u64::from(u32::MAX));
+    }
 
     fn scan(n: usize) -> Scan {
         Scan {
