@@ -359,6 +359,7 @@ impl BagReader {
             next_block: 0,
             heap: BinaryHeap::new(),
             unknown: BTreeMap::new(),
+            loaded: BTreeMap::new(),
             report: ReadReport::default(),
             finished: false,
         }
@@ -398,6 +399,8 @@ pub struct Messages<'a> {
     next_block: usize,
     heap: BinaryHeap<Reverse<Pending>>,
     unknown: BTreeMap<(usize, u16), u64>,
+    /// Messages loaded per (file, channel), to compare with the files' statistics.
+    loaded: BTreeMap<(usize, u16), u64>,
     report: ReadReport,
     finished: bool,
 }
@@ -428,6 +431,7 @@ impl Messages<'_> {
             return;
         };
         for (i, (h, range)) in loaded.messages.into_iter().enumerate() {
+            *self.loaded.entry((fi, h.channel_id)).or_default() += 1;
             if h.log_time < self.lo || h.log_time > self.hi {
                 continue;
             }
@@ -458,6 +462,34 @@ impl Messages<'_> {
             return;
         }
         self.finished = true;
+        // Only a full read can be compared with the statistics: filters skip whole chunks.
+        let full = self.filter.topics.is_none() && self.lo == 0 && self.hi == u64::MAX;
+        if full {
+            for (fi, f) in self.files.iter().enumerate() {
+                if !f.has_summary {
+                    continue;
+                }
+                for (&id, &listed) in &f.counts {
+                    let read = self.loaded.get(&(fi, id)).copied().unwrap_or(0);
+                    if read < listed {
+                        let topic = f
+                            .channels
+                            .get(&id)
+                            .map_or_else(|| format!("channel {id}"), |c| c.topic.clone());
+                        self.report.push(
+                            &f.path,
+                            0,
+                            0,
+                            IssueKind::MessagesLost {
+                                topic,
+                                listed,
+                                read,
+                            },
+                        );
+                    }
+                }
+            }
+        }
         for (&(fi, channel_id), &messages) in &self.unknown {
             if let Some(f) = self.files.get(fi) {
                 self.report.push(

@@ -39,6 +39,12 @@ pub enum IssueKind {
     ChunkTooLarge { size: u64, limit: u64 },
     #[error("record (opcode {opcode:#04x}) malformed: {reason}")]
     BadRecord { opcode: u8, reason: String },
+    #[error("{topic}: the file's statistics list {listed} message(s), {read} could be read")]
+    MessagesLost {
+        topic: String,
+        listed: u64,
+        read: u64,
+    },
     #[error("{messages} message(s) on channel {channel_id}, which no channel record defines")]
     UnknownChannel { channel_id: u16, messages: u64 },
 }

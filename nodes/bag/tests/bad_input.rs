@@ -188,6 +188,19 @@ fn corrupt_chunk_is_skipped_with_its_crc() {
             got.iter().all(|m| intact.contains(m)),
             "{name}: altered message"
         );
+        // The summary's statistics tell how many were lost, per topic.
+        let lost: u64 = issues
+            .iter()
+            .map(|i| match i {
+                IssueKind::MessagesLost { listed, read, .. } => listed - read,
+                _ => 0,
+            })
+            .sum();
+        assert_eq!(
+            lost as usize,
+            intact.len() - got.len(),
+            "{name}: {issues:?}"
+        );
     }
 }
 
