@@ -94,12 +94,16 @@ impl<'de, BO: ByteOrder> Reader<'de, BO> {
     }
 
     fn take_array<const N: usize>(&mut self) -> Result<[u8; N], DeError> {
-        // CDR aligns each primitive to its own size, counted from the body's start.
-        let padding = self.pos.wrapping_neg() & (N - 1);
-        let bytes = self.take(padding + N)?;
-        let mut out = [0u8; N];
-        out.copy_from_slice(&bytes[padding..]);
-        Ok(out)
+        // CDR aligns each primitive to its own size (a power of two), counted from the body's
+        // start. `pos <= input.len() <= isize::MAX`, so rounding up cannot overflow.
+        let start = (self.pos + (N - 1)) & !(N - 1);
+        match self.input.get(start..).and_then(<[u8]>::first_chunk::<N>) {
+            Some(bytes) => {
+                self.pos = start + N;
+                Ok(*bytes)
+            }
+            None => Err(DeError::Eof { offset: self.pos }),
+        }
     }
 
     fn read_u32(&mut self) -> Result<u32, DeError> {
