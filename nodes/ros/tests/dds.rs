@@ -70,6 +70,16 @@ const CASES: &[Case] = &[
         needs_python: false,
     },
     Case {
+        name: "headless_sim_scans_at_10hz_of_sim_time_and_drives_on_cmd_vel",
+        run: headless_sim_scans_and_drives,
+        needs_python: false,
+    },
+    Case {
+        name: "headless_sim_brakes_when_cmd_vel_goes_stale",
+        run: headless_sim_brakes_on_stale_cmd_vel,
+        needs_python: false,
+    },
+    Case {
         name: "interop_laserscan_swan_to_cyclone",
         run: || swan_to_cyclone::<LaserScan>("laserscan", "/scan", swan_scan),
         needs_python: true,
@@ -110,6 +120,7 @@ fn bin(name: &str) -> PathBuf {
         "swan_talker" => PathBuf::from(env!("CARGO_BIN_EXE_swan_talker")),
         "swan_echo" => PathBuf::from(env!("CARGO_BIN_EXE_swan_echo")),
         "swan_clock" => PathBuf::from(env!("CARGO_BIN_EXE_swan_clock")),
+        "headless_sim" => PathBuf::from(env!("CARGO_BIN_EXE_headless_sim")),
         other => PathBuf::from(other),
     }
 }
@@ -1122,6 +1133,180 @@ fn cyclone_to_swan_with<M: RosMessage + PartialEq>(
             ));
         }
         Ok(errors)
+    });
+    rt.shutdown_timeout(Duration::from_secs(2));
+    result
+}
+
+// ---------------------------------------------------------------------------------------------
+// Cases: the simulator node
+
+/// Starts `headless_sim` on the training world, 4x faster than real time, one long episode.
+fn start_sim(extra: &[&str]) -> Result<Proc, String> {
+    let mut args = vec![
+        "--ros-args",
+        "-p",
+        "real_time_factor:=4.0",
+        "-p",
+        "episodes:=1",
+        "-p",
+        "sim.episode.time_limit_s:=600.0",
+        "-p",
+        "sim.scene_file:=training",
+    ];
+    args.extend_from_slice(extra);
+    Proc::spawn(&bin("headless_sim"), &args)
+}
+
+/// The odometry received so far, as (stamp s, x m, forward speed m/s).
+fn odom_samples(
+    sub: &swan_ros::Subscription<swan_msgs::nav_msgs::Odometry>,
+) -> Result<Vec<(f64, f64, f64)>, String> {
+    let mut out = Vec::new();
+    while let Some(r) = sub.try_recv().map_err(|e| e.to_string())? {
+        let o = swan_ros::convert::odometry_from_msg(&r.msg).map_err(|e| e.to_string())?;
+        out.push((o.stamp.as_secs_f64(), o.pose.x_m, o.velocity_mps.x));
+    }
+    Ok(out)
+}
+
+fn headless_sim_scans_and_drives() -> CaseResult {
+    use swan_msgs::geometry_msgs::Twist;
+    use swan_msgs::nav_msgs::Odometry;
+    let rt = runtime()?;
+    let result = rt.block_on(async {
+        let node = swan_node("sim_check")?;
+        let scans = node
+            .subscription::<LaserScan>("/scan_front", Qos::sensor_data().with_depth(100))
+            .map_err(|e| e.to_string())?;
+        let odom = node
+            .subscription::<Odometry>("/odom", Qos::reliable().with_depth(1000))
+            .map_err(|e| e.to_string())?;
+        let cmd = node
+            .publisher::<Twist>("/cmd_vel", Qos::reliable())
+            .map_err(|e| e.to_string())?;
+        let mut sim = start_sim(&[])?;
+        scans
+            .wait_for_publishers(1, WAIT)
+            .await
+            .map_err(|e| format!("{e}\n{}", sim.report()))?;
+        // 20 consecutive scans: stamps 0.1 s apart in simulated time.
+        let mut st = Vec::new();
+        while st.len() < 20 {
+            match tokio::time::timeout(WAIT, scans.recv()).await {
+                Ok(Ok(r)) => {
+                    if r.msg.header.frame_id != "laser_front" || r.msg.ranges.len() < 100 {
+                        return Err(format!("unexpected scan {:?}", r.msg.header));
+                    }
+                    st.push(swan_ros::convert::time_from_msg(&r.msg.header.stamp).as_secs_f64());
+                }
+                Ok(Err(e)) => return Err(e.to_string()),
+                Err(_) => return Err(format!("only {} scans\n{}", st.len(), sim.report())),
+            }
+        }
+        for w in st.windows(2) {
+            if ((w[1] - w[0]) - 0.1).abs() > 1e-6 {
+                return Err(format!("scan stamps not 0.1 s apart in sim time: {st:?}"));
+            }
+        }
+        // At rest without commands.
+        let before = odom_samples(&odom)?;
+        if before.iter().any(|s| s.2.abs() > 1e-6) {
+            return Err(format!("moved without a command: {before:?}"));
+        }
+        // Drive forward for 2 s of sim time.
+        let mut drive = Twist::default();
+        drive.linear.x = 0.5;
+        let mut samples = Vec::new();
+        let deadline = tokio::time::Instant::now() + WAIT;
+        loop {
+            cmd.publish(drive).await.map_err(|e| e.to_string())?;
+            tokio::time::sleep(Duration::from_millis(20)).await;
+            samples.extend(odom_samples(&odom)?);
+            let moved = samples.iter().map(|s| s.1).fold(0.0_f64, f64::max);
+            if moved > 0.5 {
+                break;
+            }
+            if tokio::time::Instant::now() > deadline {
+                return Err(format!(
+                    "the robot did not move on /cmd_vel: {:?}\n{}",
+                    samples.last(),
+                    sim.report()
+                ));
+            }
+        }
+        let top = samples.iter().map(|s| s.2).fold(0.0_f64, f64::max);
+        if !(0.3..=0.55).contains(&top) {
+            return Err(format!("forward speed {top} m/s for a 0.5 m/s command"));
+        }
+        let s = sim.interrupt()?;
+        expect_success(&mut sim, s)
+    });
+    rt.shutdown_timeout(Duration::from_secs(2));
+    result
+}
+
+fn headless_sim_brakes_on_stale_cmd_vel() -> CaseResult {
+    use swan_msgs::geometry_msgs::Twist;
+    use swan_msgs::nav_msgs::Odometry;
+    let rt = runtime()?;
+    let result = rt.block_on(async {
+        let node = swan_node("sim_check")?;
+        let odom = node
+            .subscription::<Odometry>("/odom", Qos::reliable().with_depth(1000))
+            .map_err(|e| e.to_string())?;
+        let cmd = node
+            .publisher::<Twist>("/cmd_vel", Qos::reliable())
+            .map_err(|e| e.to_string())?;
+        let mut sim = start_sim(&["-p", "cmd_vel_timeout_s:=0.3"])?;
+        odom.wait_for_publishers(1, WAIT)
+            .await
+            .map_err(|e| format!("{e}\n{}", sim.report()))?;
+        cmd.wait_for_subscriptions(1, WAIT)
+            .await
+            .map_err(|e| e.to_string())?;
+        let mut drive = Twist::default();
+        drive.linear.x = 0.6;
+        let mut samples = Vec::new();
+        let deadline = tokio::time::Instant::now() + WAIT;
+        while samples
+            .iter()
+            .map(|s: &(f64, f64, f64)| s.2)
+            .fold(0.0, f64::max)
+            < 0.4
+        {
+            cmd.publish(drive).await.map_err(|e| e.to_string())?;
+            tokio::time::sleep(Duration::from_millis(20)).await;
+            samples.extend(odom_samples(&odom)?);
+            if tokio::time::Instant::now() > deadline {
+                return Err(format!("never got up to speed\n{}", sim.report()));
+            }
+        }
+        // Silence: the base must brake to a stop on its own.
+        let last_cmd = samples.last().map_or(0.0, |s| s.0);
+        let deadline = tokio::time::Instant::now() + WAIT;
+        loop {
+            tokio::time::sleep(Duration::from_millis(50)).await;
+            samples.extend(odom_samples(&odom)?);
+            if let Some(&(t, _, v)) = samples.last()
+                && t > last_cmd + 3.0
+            {
+                if v.abs() > 1e-3 {
+                    return Err(format!(
+                        "still moving at {v} m/s 3 s after the last command"
+                    ));
+                }
+                break;
+            }
+            if tokio::time::Instant::now() > deadline {
+                return Err(format!(
+                    "no odometry after the commands stopped\n{}",
+                    sim.report()
+                ));
+            }
+        }
+        let s = sim.interrupt()?;
+        expect_success(&mut sim, s)
     });
     rt.shutdown_timeout(Duration::from_secs(2));
     result
