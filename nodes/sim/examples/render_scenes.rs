@@ -40,7 +40,7 @@ fn main() -> anyhow::Result<()> {
         let mut pic = Picture::scene(&world, &fp);
         pic.people(&state);
         let png = out.join(format!("{name}.png"));
-        std::fs::write(&png, pic.rasterise(24.0).to_png()?)?;
+        std::fs::write(&png, pic.rasterise(24.0)?.to_png()?)?;
         std::fs::write(out.join(format!("{name}.svg")), pic.to_svg())?;
 
         if name == "training" {
@@ -56,7 +56,7 @@ fn main() -> anyhow::Result<()> {
         }
         let pic = track.picture(&world, &fp, Some(&state), 10);
         let ep = out.join(format!("{name}_episode.png"));
-        std::fs::write(&ep, pic.rasterise(24.0).to_png()?)?;
+        std::fs::write(&ep, pic.rasterise(24.0)?.to_png()?)?;
         let m = &state.episode.metrics;
         println!(
             "{name}: {} | episode {:?}: complete {} time {:.1} s distance {:.1} m active collisions {} contacts {} min person distance {:.2} m",

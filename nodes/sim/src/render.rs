@@ -12,6 +12,9 @@ use swan_common::{DVec2, Footprint, Pose2};
 
 pub type Rgb = [u8; 3];
 
+/// Largest image `rasterise` makes (about 100 MB of RGB).
+pub const MAX_PIXELS: usize = 32_000_000;
+
 pub const WALL: Rgb = [20, 20, 20];
 pub const OBSTACLE: Rgb = [150, 150, 150];
 pub const ROUTE: Rgb = [170, 200, 240];
@@ -183,8 +186,15 @@ impl Picture {
     }
 
     /// Draws the picture at `px_per_m` into an RGB image (row-major, top row = max y).
-    pub fn rasterise(&self, px_per_m: f64) -> Image {
+    /// Refuses images over [`MAX_PIXELS`] (scene bounds come from files).
+    pub fn rasterise(&self, px_per_m: f64) -> Result<Image, RenderError> {
         let size = (self.max - self.min) * px_per_m;
+        if !(size.x.is_finite() && size.y.is_finite()) || size.x * size.y > MAX_PIXELS as f64 {
+            return Err(RenderError::TooLarge {
+                width_px: size.x,
+                height_px: size.y,
+            });
+        }
         let (w, h) = (
             size.x.ceil().max(1.0) as usize,
             size.y.ceil().max(1.0) as usize,
@@ -236,7 +246,7 @@ impl Picture {
                 }
             }
         }
-        img
+        Ok(img)
     }
 
     /// The picture as an SVG document (1 unit = 1 m, y up via a flip).
@@ -325,8 +335,8 @@ pub struct Image {
 pub enum RenderError {
     #[error("PNG encoding failed: {0}")]
     Png(#[from] png::EncodingError),
-    #[error("image of {width} x {height} pixels is too large")]
-    TooLarge { width: usize, height: usize },
+    #[error("image of {width_px} x {height_px} pixels is too large (at most {MAX_PIXELS} pixels)")]
+    TooLarge { width_px: f64, height_px: f64 },
 }
 
 impl Image {
@@ -394,17 +404,12 @@ impl Image {
 
     /// PNG bytes (8-bit RGB).
     pub fn to_png(&self) -> Result<Vec<u8>, RenderError> {
-        let too_large = RenderError::TooLarge {
-            width: self.width,
-            height: self.height,
+        let too_large = || RenderError::TooLarge {
+            width_px: self.width as f64,
+            height_px: self.height as f64,
         };
-        let (w, h) = (
-            u32::try_from(self.width).map_err(|_| too_large)?,
-            u32::try_from(self.height).map_err(|_| RenderError::TooLarge {
-                width: self.width,
-                height: self.height,
-            })?,
-        );
+        let w = u32::try_from(self.width).map_err(|_| too_large())?;
+        let h = u32::try_from(self.height).map_err(|_| too_large())?;
         let mut out = Vec::new();
         {
             let mut enc = png::Encoder::new(&mut out, w, h);
@@ -532,7 +537,7 @@ mod tests {
             radius_m: 1.0,
             fill: GOAL,
         });
-        let img = p.rasterise(10.0);
+        let img = p.rasterise(10.0).expect("small picture");
         assert_eq!((img.width, img.height), (100, 50));
         // Row 0 is the top (y = 5 m): the box spans rows 30..40, columns 10..30.
         assert_eq!(img.get(20, 35), Some(OBSTACLE));
@@ -548,6 +553,15 @@ mod tests {
         let png = img.to_png().expect("png");
         assert_eq!(&png[1..4], b"PNG");
         let svg = p.to_svg();
+        let huge = Picture {
+            min: DVec2::splat(-1e6),
+            max: DVec2::splat(1e6),
+            shapes: Vec::new(),
+        };
+        assert!(matches!(
+            huge.rasterise(24.0),
+            Err(RenderError::TooLarge { .. })
+        ));
         assert!(svg.starts_with("<svg") && svg.contains("<polygon") && svg.contains("<circle"));
     }
 }

@@ -443,3 +443,173 @@ fn people_stay_on_the_floor_of_every_scene() {
         );
     }
 }
+
+mod arbitrary_scenes {
+    use super::*;
+    use proptest::prelude::*;
+    use swan_sim::world::{
+        BoxSpec, ObstacleSpec, PedestrianSpec, RobotTaskSpec, RouteMode, SceneFile, WallSpec,
+    };
+
+    fn coord() -> impl Strategy<Value = f64> {
+        prop_oneof![
+            200 => -12.0..12.0f64,
+            1 => Just(f64::NAN),
+            1 => Just(f64::INFINITY),
+            1 => Just(1e300),
+        ]
+    }
+
+    fn point() -> impl Strategy<Value = [f64; 2]> {
+        [coord(), coord()]
+    }
+
+    fn scene() -> impl Strategy<Value = SceneFile> {
+        let walls = proptest::collection::vec(
+            (proptest::collection::vec(point(), 0..5), any::<bool>())
+                .prop_map(|(points, closed)| WallSpec { points, closed }),
+            0..3,
+        );
+        let obstacles = proptest::collection::vec(
+            prop_oneof![
+                (point(), [coord(), coord()], coord()).prop_map(|(center, size, yaw_rad)| {
+                    ObstacleSpec {
+                        box_: Some(BoxSpec {
+                            center,
+                            size,
+                            yaw_rad,
+                        }),
+                        polygon: None,
+                    }
+                }),
+                proptest::collection::vec(point(), 0..6).prop_map(|p| ObstacleSpec {
+                    box_: None,
+                    polygon: Some(p)
+                }),
+            ],
+            0..4,
+        );
+        let peds = proptest::collection::vec(
+            (proptest::collection::vec(point(), 0..4), 0..3u8).prop_map(|(route, m)| {
+                PedestrianSpec {
+                    route,
+                    mode: [RouteMode::BackAndForth, RouteMode::Loop, RouteMode::Respawn]
+                        [m as usize],
+                    speed_mps: None,
+                }
+            }),
+            0..6,
+        );
+        let starts = proptest::collection::vec([coord(), coord(), coord()], 0..4);
+        let goals = proptest::collection::vec(point(), 0..4);
+        (walls, obstacles, peds, starts, goals, 0.0..10.0f64).prop_map(
+            |(walls, obstacles, pedestrians, starts, goals, d)| SceneFile {
+                name: "arbitrary".into(),
+                description: String::new(),
+                bounds: [-15.0, -15.0, 15.0, 15.0],
+                walls,
+                obstacles,
+                pedestrians,
+                robot: RobotTaskSpec {
+                    starts,
+                    goals,
+                    min_start_goal_distance_m: d,
+                },
+            },
+        )
+    }
+
+    /// Scenes that are mostly valid: a walled square, a few small boxes, random routes, starts
+    /// and goals (most draws load, so the run part of the property gets exercised).
+    fn plausible_scene() -> impl Strategy<Value = SceneFile> {
+        let p = || [-10.0..10.0f64, -10.0..10.0f64];
+        let obstacles = proptest::collection::vec(
+            (p(), [0.3..1.5f64, 0.3..1.5f64], -3.2..3.2f64).prop_map(|(center, size, yaw_rad)| {
+                ObstacleSpec {
+                    box_: Some(BoxSpec {
+                        center,
+                        size,
+                        yaw_rad,
+                    }),
+                    polygon: None,
+                }
+            }),
+            0..3,
+        );
+        let peds = proptest::collection::vec(
+            (
+                proptest::collection::vec(p(), 2..4),
+                0..3u8,
+                proptest::option::of(0.5..2.0f64),
+            )
+                .prop_map(|(route, m, speed_mps)| PedestrianSpec {
+                    route,
+                    mode: [RouteMode::BackAndForth, RouteMode::Loop, RouteMode::Respawn]
+                        [m as usize],
+                    speed_mps,
+                }),
+            0..5,
+        );
+        let starts =
+            proptest::collection::vec((p(), -3.2..3.2f64).prop_map(|(a, y)| [a[0], a[1], y]), 1..3);
+        let goals = proptest::collection::vec(p(), 1..3);
+        (obstacles, peds, starts, goals).prop_map(|(obstacles, pedestrians, starts, goals)| {
+            SceneFile {
+                name: "plausible".into(),
+                description: String::new(),
+                bounds: [-15.0, -15.0, 15.0, 15.0],
+                walls: vec![WallSpec {
+                    points: vec![[-14.0, -14.0], [14.0, -14.0], [14.0, 14.0], [-14.0, 14.0]],
+                    closed: true,
+                }],
+                obstacles,
+                pedestrians,
+                robot: RobotTaskSpec {
+                    starts,
+                    goals,
+                    min_start_goal_distance_m: 0.0,
+                },
+            }
+        })
+    }
+
+    fn load_and_run(spec: &SceneFile) -> Result<bool, TestCaseError> {
+        let Ok(world) = World::from_spec(spec, Path::new("arbitrary.yaml")) else {
+            return Ok(false);
+        };
+        let Ok(s) = Sim::new(SimParams::default(), world) else {
+            return Ok(false);
+        };
+        let mut st = s.reset(1);
+        for i in 0..20 {
+            s.step(&mut st, command(i), 0.1).expect("step");
+        }
+        for p in &st.crowd.people {
+            prop_assert!(p.position_m.is_finite());
+            prop_assert!(s.world().obstacle_containing(p.position_m).is_none());
+        }
+        let pic = swan_sim::render::Picture::scene(s.world(), &s.params().robot.footprint);
+        prop_assert!(pic.rasterise(4.0).is_ok());
+        Ok(true)
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(100))]
+        /// Plausible scenes either load and run (people finite, out of obstacles) or are
+        /// rejected with an error.
+        #[test]
+        fn plausible_scenes_run(spec in plausible_scene()) {
+            load_and_run(&spec)?;
+        }
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(200))]
+        /// Any scene, however wrong, is either rejected with an error or loads and runs: no
+        /// panic on what comes from a file. Scenes that load keep people out of obstacles.
+        #[test]
+        fn any_scene_is_rejected_or_runs(spec in scene()) {
+            load_and_run(&spec)?;
+        }
+    }
+}
