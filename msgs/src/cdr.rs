@@ -2,8 +2,9 @@
 //!
 //! Wire conventions:
 //! - Header `00 01 00 00` (plain CDR, little endian) on encode. Decode accepts `00 01`
-//!   (little endian) and `00 00` (big endian); the two option bytes are ignored, as every ROS 2
-//!   middleware does. Any other representation (XCDR2, parameter lists) is an error.
+//!   (little endian) and `00 00` (big endian); the two option bytes are ignored (writers use
+//!   them for the padding count, see below). Any other representation (XCDR2, parameter
+//!   lists) is an error.
 //! - Alignment is relative to the first byte after the header.
 //! - Trailing bytes: up to 3 bytes after the message are accepted, because DDS writers pad
 //!   the serialized payload to a multiple of 4 (and record the count in the option bytes);
