@@ -205,9 +205,7 @@ async fn publish_step(
     }
     if !step.scans.is_empty() {
         // Ground truth in `odom`, where the stack tracks people.
-        let odom_pose = state.odometry.reading().pose;
-        let map_to_odom = state.robot.pose.compose(&odom_pose.inverse());
-        let odom_from_map = map_to_odom.inverse();
+        let odom_from_map = state.map_to_odom().inverse();
         let people: Vec<_> = state
             .people()
             .into_iter()
