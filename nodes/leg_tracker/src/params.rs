@@ -154,6 +154,13 @@ pub struct TrackingParams {
     pub max_speed_mps: f64,
     /// Position standard deviation beyond which a coasting track is dropped, metres.
     pub max_position_std_m: f64,
+    /// A newly confirmed track within this distance of where a recently lost person is
+    /// predicted takes over that person's identity (0 disables), metres.
+    pub reid_distance_m: f64,
+    /// How long a deleted track stays available for re-identification, seconds.
+    pub reid_window_s: f64,
+    /// A still-living track counts as lost once silent for this long, seconds.
+    pub reid_min_silence_s: f64,
 }
 
 impl Default for LegTrackerParams {
@@ -253,6 +260,9 @@ impl Default for TrackingParams {
             birth_threshold: 0.6,
             max_speed_mps: 2.5,
             max_position_std_m: 1.0,
+            reid_distance_m: 1.2,
+            reid_window_s: 3.0,
+            reid_min_silence_s: 0.3,
         }
     }
 }
@@ -386,6 +396,14 @@ impl NodeParams for LegTrackerParams {
         check_fraction("tracking.birth_threshold", t.birth_threshold)?;
         check_positive("tracking.max_speed_mps", t.max_speed_mps)?;
         check_positive("tracking.max_position_std_m", t.max_position_std_m)?;
+        check_range("tracking.reid_distance_m", t.reid_distance_m, 0.0, 5.0)?;
+        check_range("tracking.reid_window_s", t.reid_window_s, 0.0, 60.0)?;
+        check_range(
+            "tracking.reid_min_silence_s",
+            t.reid_min_silence_s,
+            0.0,
+            10.0,
+        )?;
         Ok(())
     }
 }

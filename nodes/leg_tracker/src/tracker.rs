@@ -143,6 +143,8 @@ impl Track {
 #[derive(Clone, Debug, Default, Serialize)]
 pub struct Tracker {
     pub tracks: Vec<Track>,
+    /// Confirmed tracks deleted within the last `reid_window_s`, for re-identification.
+    pub lost: Vec<Track>,
     next_id: u64,
     /// Scratch for the cost matrix, kept to avoid allocating every scan.
     #[serde(skip)]
@@ -187,6 +189,7 @@ impl Tracker {
         }
         let a = hungarian::assign(&self.cost, nt, nm, FORBIDDEN);
         let mut used = vec![false; nm];
+        let mut newly_confirmed = Vec::new();
         for (i, j) in a.iter().enumerate() {
             let Some(j) = *j else { continue };
             if self.cost[i * nm + j] >= FORBIDDEN {
@@ -197,20 +200,38 @@ impl Tracker {
             tr.update(p, &meas[j], t);
             if !tr.confirmed && tr.hits >= p.confirm_hits {
                 tr.confirmed = true;
+                newly_confirmed.push(tr.id);
             }
             report.measurement_track[j] = Some(tr.id);
         }
+        for id in newly_confirmed {
+            if let Some(old) = self.reidentify(p, t, id) {
+                for m in report.measurement_track.iter_mut() {
+                    if *m == Some(id) {
+                        *m = Some(old);
+                    }
+                }
+            }
+        }
 
         let before = self.tracks.len();
-        self.tracks.retain(|tr| {
+        let mut kept = Vec::with_capacity(self.tracks.len());
+        for tr in self.tracks.drain(..) {
             let silent = t.secs_since(tr.last_update);
             let alive = if tr.confirmed {
                 silent <= p.track_timeout_s
             } else {
                 tr.age_s(t) <= p.confirm_window_s
             };
-            alive && tr.position_std_m() <= p.max_position_std_m
-        });
+            if alive && tr.position_std_m() <= p.max_position_std_m {
+                kept.push(tr);
+            } else if tr.confirmed {
+                self.lost.push(tr);
+            }
+        }
+        self.tracks = kept;
+        self.lost
+            .retain(|tr| t.secs_since(tr.last_update) <= p.reid_window_s);
         self.remove_duplicates(p);
         report.deaths = (before - self.tracks.len()) as u32;
 
@@ -253,6 +274,62 @@ impl Tracker {
             self.tracks.push(tr);
         }
         report
+    }
+
+    /// A track just confirmed may be a person the tracker lost a moment ago (occluded behind
+    /// others, or out of the gate after a sudden turn): if a confirmed track that has been
+    /// silent for `reid_min_silence_s`, or one deleted within `reid_window_s`, is predicted
+    /// within `reid_distance_m`, the new track takes over its identity (and age) and the old
+    /// one is dropped. Returns the identity taken over.
+    fn reidentify(&mut self, p: &TrackingParams, t: Time, new_id: u64) -> Option<u64> {
+        if p.reid_distance_m <= 0.0 {
+            return None;
+        }
+        let ni = self.tracks.iter().position(|tr| tr.id == new_id)?;
+        let here = self.tracks[ni].position_m();
+        let predicted = |tr: &Track| {
+            // From where the person was last seen, walking on for at most a second: constant
+            // velocity is not trusted for long, a lost person may have stopped or turned.
+            let seen = tr.position_m() - tr.velocity_mps() * tr.time.secs_since(tr.last_update);
+            seen + tr.velocity_mps() * t.secs_since(tr.last_update).clamp(0.0, 1.0)
+        };
+        let mut best: Option<(f64, bool, usize)> = None;
+        for (k, tr) in self.tracks.iter().enumerate() {
+            if k == ni || !tr.confirmed || t.secs_since(tr.last_update) < p.reid_min_silence_s {
+                continue;
+            }
+            let d = predicted(tr).distance(here);
+            if d <= p.reid_distance_m && best.is_none_or(|(bd, _, _)| d < bd) {
+                best = Some((d, true, k));
+            }
+        }
+        for (k, tr) in self.lost.iter().enumerate() {
+            let d = predicted(tr).distance(here);
+            if d <= p.reid_distance_m && best.is_none_or(|(bd, _, _)| d < bd) {
+                best = Some((d, false, k));
+            }
+        }
+        let (_, alive, k) = best?;
+        let old = if alive {
+            let old = self.tracks.remove(k);
+            if k < ni {
+                // Index of the new track shifted by the removal.
+                return Some(self.adopt(ni - 1, old));
+            }
+            old
+        } else {
+            self.lost.remove(k)
+        };
+        Some(self.adopt(ni, old))
+    }
+
+    fn adopt(&mut self, i: usize, old: Track) -> u64 {
+        let tr = &mut self.tracks[i];
+        tr.id = old.id;
+        tr.born = old.born;
+        tr.birth_position_m = old.birth_position_m;
+        tr.travelled_m = tr.travelled_m.max(old.travelled_m);
+        old.id
     }
 
     /// Two tracks on the same spot are one person seen twice (e.g. each leg alone): keep the
@@ -369,6 +446,43 @@ mod tests {
             tr.step(&p, at(k, 0.1), &[]);
         }
         assert!(tr.tracks.is_empty());
+    }
+
+    #[test]
+    fn a_person_lost_for_two_seconds_gets_their_identity_back() {
+        let p = TrackingParams::default();
+        let mut tr = Tracker::default();
+        for k in 0..20 {
+            tr.step(&p, at(k, 0.1), &[meas(1.0 * k as f64 * 0.1, 0.0)]);
+        }
+        let id = tr.people(&p, at(19, 0.1), 0.3)[0].id;
+        for k in 20..40 {
+            tr.step(&p, at(k, 0.1), &[]);
+        }
+        assert!(tr.tracks.is_empty(), "deleted after the timeout");
+        // Back 2 s later, having stopped where the prediction (capped at 1 s) puts them.
+        for k in 40..44 {
+            tr.step(&p, at(k, 0.1), &[meas(2.9, 0.05)]);
+        }
+        let people = tr.people(&p, at(43, 0.1), 0.3);
+        assert_eq!(people.len(), 1);
+        assert_eq!(people[0].id, id);
+        // With re-identification off, the same return is a new person.
+        let p_off = TrackingParams {
+            reid_distance_m: 0.0,
+            ..p
+        };
+        let mut tr = Tracker::default();
+        for k in 0..20 {
+            tr.step(&p_off, at(k, 0.1), &[meas(1.0 * k as f64 * 0.1, 0.0)]);
+        }
+        for k in 20..40 {
+            tr.step(&p_off, at(k, 0.1), &[]);
+        }
+        for k in 40..44 {
+            tr.step(&p_off, at(k, 0.1), &[meas(2.9, 0.05)]);
+        }
+        assert_ne!(tr.people(&p_off, at(43, 0.1), 0.3)[0].id, id);
     }
 
     #[test]
