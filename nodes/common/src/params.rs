@@ -635,10 +635,15 @@ mod tests {
     #[test]
     fn regression_struct_without_fields_loads() {
         let d = tmpdir("empty");
-        let f = write(&d, "empty.yaml", "/**:\n  ros__parameters:\n    use_sim_time: true\n");
+        let f = write(
+            &d,
+            "empty.yaml",
+            "/**:\n  ros__parameters:\n    use_sim_time: true\n",
+        );
         let l = load::<NoParams>("none", "/", &[f], &[]).expect("an empty struct loads");
         assert!(l.use_sim_time);
-        let e = load::<NoParams>("none", "/", &[], &[("x".into(), "1".into())]).expect_err("unknown");
+        let e =
+            load::<NoParams>("none", "/", &[], &[("x".into(), "1".into())]).expect_err("unknown");
         assert!(e.to_string().contains("unknown parameter `x`"), "{e}");
     }
 
