@@ -1,16 +1,21 @@
 //! Wire messages <-> domain types, once, at the edge. Incoming messages are checked here, so a
 //! core never sees a NaN stamp or a scan whose arrays disagree.
 
-use swan_common::{DVec2, Person, PlannerWeights, Pose2, Scan, Time, WeightSource};
+use swan_common::{
+    DVec2, GridMap, Person, PlannerWeights, PolyPiece, PolyTrajectory, Pose2, Scan, Time,
+    WeightSource,
+};
 use swan_msgs::builtin_interfaces::Time as TimeMsg;
 use swan_msgs::geometry_msgs::{
     Point, Pose, PoseStamped, Quaternion, Transform, TransformStamped, Vector3,
 };
-use swan_msgs::nav_msgs::Odometry;
+use swan_msgs::nav_msgs::{MapMetaData, OccupancyGrid, Odometry};
 use swan_msgs::people_msgs::{People, Person as PersonMsg};
 use swan_msgs::sensor_msgs::LaserScan;
 use swan_msgs::std_msgs::Header;
-use swan_msgs::swan_msgs::PlannerWeights as WeightsMsg;
+use swan_msgs::swan_msgs::{
+    PlannerWeights as WeightsMsg, PolyPiece as PieceMsg, PolyTrajectory as TrajectoryMsg,
+};
 
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum ConvertError {
@@ -25,6 +30,16 @@ pub enum ConvertError {
         "sensor_msgs/LaserScan: {intensities} intensities for {ranges} ranges (allowed: none or one per range)"
     )]
     IntensityCount { ranges: usize, intensities: usize },
+    #[error("nav_msgs/OccupancyGrid: {cells} cells for {width} x {height}")]
+    GridSize {
+        width: u32,
+        height: u32,
+        cells: usize,
+    },
+    #[error(
+        "nav_msgs/OccupancyGrid: the origin is rotated by {yaw_rad} rad; only axis-aligned grids are supported"
+    )]
+    RotatedGrid { yaw_rad: f64 },
     #[error(
         "swan_msgs/PlannerWeights.source = {value} is unknown (allowed 0 policy, 1 fallback, 2 fixed)"
     )]
@@ -405,9 +420,179 @@ pub fn people_from_msg(m: &People, default_radius_m: f64) -> (Time, String, Vec<
     )
 }
 
+/// An occupancy grid for the wire (origin unrotated, z = 0).
+pub fn grid_to_msg(stamp: Time, g: &GridMap<i8>) -> OccupancyGrid {
+    OccupancyGrid {
+        header: header(stamp, &g.frame_id),
+        info: MapMetaData {
+            map_load_time: time_to_msg(stamp),
+            resolution: g.resolution_m as f32,
+            width: g.width as u32,
+            height: g.height as u32,
+            origin: pose_to_msg(&Pose2::new(g.origin_m.x, g.origin_m.y, 0.0)),
+        },
+        data: g.data.clone(),
+    }
+}
+
+/// An occupancy grid from the wire: the cell count must match the size, the resolution be
+/// positive and the origin axis-aligned (rotated maps are not used by local planning).
+pub fn grid_from_msg(m: &OccupancyGrid) -> Result<(Time, GridMap<i8>), ConvertError> {
+    const GRID: &str = "nav_msgs/OccupancyGrid";
+    let resolution = f64::from(m.info.resolution);
+    if !(resolution.is_finite() && resolution > 0.0) {
+        return Err(ConvertError::BadField {
+            type_name: GRID,
+            field: "info.resolution",
+            value: resolution.to_string(),
+            allowed: "a finite value > 0",
+        });
+    }
+    let cells = (m.info.width as usize).checked_mul(m.info.height as usize);
+    if cells != Some(m.data.len()) {
+        return Err(ConvertError::GridSize {
+            width: m.info.width,
+            height: m.info.height,
+            cells: m.data.len(),
+        });
+    }
+    let origin = pose_from_msg(&m.info.origin, GRID)?;
+    if origin.yaw_rad.abs() > 1e-6 {
+        return Err(ConvertError::RotatedGrid {
+            yaw_rad: origin.yaw_rad,
+        });
+    }
+    Ok((
+        time_from_msg(&m.header.stamp),
+        GridMap {
+            frame_id: m.header.frame_id.clone(),
+            origin_m: origin.position(),
+            resolution_m: resolution,
+            width: m.info.width as usize,
+            height: m.info.height as usize,
+            data: m.data.clone(),
+        },
+    ))
+}
+
+/// A trajectory for the wire, positions in `frame_id`.
+pub fn trajectory_to_msg(stamp: Time, frame_id: &str, t: &PolyTrajectory) -> TrajectoryMsg {
+    TrajectoryMsg {
+        header: header(stamp, frame_id),
+        start_time: time_to_msg(t.start_time),
+        pieces: t
+            .pieces
+            .iter()
+            .map(|p| {
+                let mut coefficients = [0.0; 12];
+                coefficients[..6].copy_from_slice(&p.coeffs[0]);
+                coefficients[6..].copy_from_slice(&p.coeffs[1]);
+                PieceMsg {
+                    duration: p.duration_s,
+                    coefficients,
+                }
+            })
+            .collect(),
+    }
+}
+
+/// `(stamp, frame, trajectory)` from the wire. An empty trajectory is valid on the wire ("no
+/// plan: stop") and comes back with no pieces; anything else must pass
+/// [`PolyTrajectory::validate`] (positive durations, finite coefficients).
+pub fn trajectory_from_msg(
+    m: &TrajectoryMsg,
+) -> Result<(Time, String, PolyTrajectory), ConvertError> {
+    let t = PolyTrajectory {
+        start_time: time_from_msg(&m.start_time),
+        pieces: m
+            .pieces
+            .iter()
+            .map(|p| {
+                let mut coeffs = [[0.0; 6]; 2];
+                coeffs[0].copy_from_slice(&p.coefficients[..6]);
+                coeffs[1].copy_from_slice(&p.coefficients[6..]);
+                PolyPiece {
+                    duration_s: p.duration,
+                    coeffs,
+                }
+            })
+            .collect(),
+    };
+    if !t.pieces.is_empty()
+        && let Err(e) = t.validate()
+    {
+        return Err(ConvertError::BadField {
+            type_name: "swan_msgs/PolyTrajectory",
+            field: "pieces",
+            value: e.to_string(),
+            allowed: "positive finite durations and finite coefficients",
+        });
+    }
+    Ok((time_from_msg(&m.header.stamp), m.header.frame_id.clone(), t))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn grids_round_trip_and_malformed_grids_are_errors() {
+        let mut g = GridMap::new("odom", DVec2::new(-6.0, -6.0), 0.1, 120, 100, 0i8);
+        g.data[5] = 100;
+        g.data[7] = -1;
+        let m = grid_to_msg(Time::from_nanos(3), &g);
+        let (t, back) = grid_from_msg(&m).expect("valid");
+        assert_eq!(t, Time::from_nanos(3));
+        assert_eq!(back.data, g.data);
+        assert_eq!((back.width, back.height), (120, 100));
+        assert!((back.origin_m - g.origin_m).length() < 1e-12);
+        assert!((back.resolution_m - 0.1).abs() < 1e-7);
+        let mut bad = m.clone();
+        bad.data.pop();
+        assert!(matches!(
+            grid_from_msg(&bad),
+            Err(ConvertError::GridSize { .. })
+        ));
+        let mut bad = m.clone();
+        bad.info.resolution = 0.0;
+        assert!(grid_from_msg(&bad).is_err());
+        let mut bad = m;
+        bad.info.origin.orientation = quaternion_from_yaw(0.5);
+        assert!(matches!(
+            grid_from_msg(&bad),
+            Err(ConvertError::RotatedGrid { .. })
+        ));
+    }
+
+    #[test]
+    fn trajectories_round_trip_and_bad_pieces_are_errors() {
+        let t = PolyTrajectory {
+            start_time: Time::from_nanos(42),
+            pieces: vec![PolyPiece {
+                duration_s: 1.5,
+                coeffs: [
+                    [1.0, 2.0, 3.0, 4.0, 5.0, 6.0],
+                    [7.0, 8.0, 9.0, 10.0, 11.0, 12.0],
+                ],
+            }],
+        };
+        let m = trajectory_to_msg(Time::from_nanos(40), "odom", &t);
+        assert_eq!(m.pieces[0].coefficients[6], 7.0);
+        let (_, frame, back) = trajectory_from_msg(&m).expect("valid");
+        assert_eq!((frame.as_str(), &back), ("odom", &t));
+        let mut bad = m.clone();
+        bad.pieces[0].duration = -1.0;
+        assert!(trajectory_from_msg(&bad).is_err());
+        let mut empty = m;
+        empty.pieces.clear();
+        assert!(
+            trajectory_from_msg(&empty)
+                .expect("stop")
+                .2
+                .pieces
+                .is_empty()
+        );
+    }
 
     #[test]
     fn poses_transforms_and_odometry_round_trip() {
