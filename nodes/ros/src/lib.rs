@@ -41,6 +41,7 @@ pub mod node;
 pub mod qos;
 pub mod shutdown;
 pub mod synthetic;
+pub mod tf;
 
 pub use clock::{Clock, Rate, RateError, SimTimeFeed, Tick, Wake};
 pub use config::DdsConfig;
@@ -51,3 +52,4 @@ pub use node::{
 };
 pub use qos::Qos;
 pub use shutdown::Shutdown;
+pub use tf::TfListener;

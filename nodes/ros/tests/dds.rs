@@ -70,6 +70,11 @@ const CASES: &[Case] = &[
         needs_python: false,
     },
     Case {
+        name: "tf_listener_follows_the_simulators_frames",
+        run: tf_listener_follows_sim,
+        needs_python: false,
+    },
+    Case {
         name: "headless_sim_brakes_when_cmd_vel_goes_stale",
         run: headless_sim_brakes_on_stale_cmd_vel,
         needs_python: false,
@@ -940,6 +945,43 @@ fn headless_sim_brakes_on_stale_cmd_vel() -> CaseResult {
                     sim.report()
                 ));
             }
+        }
+        let s = sim.interrupt()?;
+        expect_success(&mut sim, s)
+    });
+    rt.shutdown_timeout(Duration::from_secs(2));
+    result
+}
+
+fn tf_listener_follows_sim() -> CaseResult {
+    let rt = runtime()?;
+    let result = rt.block_on(async {
+        let node = swan_node("tf_check")?;
+        let tf = swan_ros::TfListener::new(&node, 10.0).map_err(|e| e.to_string())?;
+        let mut sim = start_sim(&[])?;
+        let deadline = tokio::time::Instant::now() + WAIT;
+        // The lidar mounts (static) and the robot in map and odom (dynamic, at 50 Hz).
+        loop {
+            let mount = tf.lookup("base_link", "laser_front", swan_common::Time::ZERO);
+            let odom = tf.lookup("odom", "base_link", swan_common::Time::from_secs_f64(1.0));
+            let map = tf.lookup("map", "laser_rear", swan_common::Time::from_secs_f64(1.0));
+            if let (Ok(m), Ok(_), Ok(r)) = (&mount, &odom, &map) {
+                if !((m.x_m - 0.8).abs() < 1e-9 && (m.y_m - 0.3).abs() < 1e-9) {
+                    return Err(format!("laser_front mount {m:?}"));
+                }
+                // Training world: the robot starts somewhere inside the two 24 m corridors.
+                if !(r.x_m.abs() < 13.0 && r.y_m.abs() < 13.0) {
+                    return Err(format!("laser_rear in map at {r:?}"));
+                }
+                break;
+            }
+            if tokio::time::Instant::now() > deadline {
+                return Err(format!(
+                    "no frames: {mount:?} {odom:?} {map:?}\n{}",
+                    sim.report()
+                ));
+            }
+            tokio::time::sleep(Duration::from_millis(50)).await;
         }
         let s = sim.interrupt()?;
         expect_success(&mut sim, s)
