@@ -1,0 +1,331 @@
+//! The `swan-eval` command (also `swan eval`): arguments, the protocol run and the results
+//! directory. In the library so that tests go through the very code path of the binary.
+
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::time::Instant;
+
+use anyhow::{Context, bail};
+
+use crate::closed_loop::{LoopParams, Perception};
+use crate::metrics::{RunRecord, Summary, summarise};
+use crate::protocol::{self, Protocol};
+use crate::report;
+
+pub const USAGE: &str = "\
+swan-eval: the paper's evaluation protocol in-process (sim, local maps, planner or DWA, tracker)
+
+USAGE: swan-eval [OPTIONS]
+  --scenes LIST      comma-separated built-in scenes (default test1_obstacles,test2_crowd,test3_indoor;
+                     also: training)
+  --runs N           runs per scene and method (default 100); seeds are SEED..SEED+N for every method
+  --seed SEED        first seed (default 1)
+  --methods LIST     all (the paper's six fixed sets + DWA), paper, dwa, a name such as ST(all=1)
+                     or ST(w_dynamic=5), or file:PATH.yaml (a weights file); default all
+  --perception MODE  ground_truth (default) or leg_tracker
+  --threads N        worker threads (default: all cores)
+  --out DIR          results directory (default results/)
+  --no-progress      no progress bar on stderr
+  --no-plots         no PNG plots or sample runs
+  --time-limit-s T   episode time limit (default 60, the paper's completeness limit)
+";
+
+/// Parsed arguments.
+#[derive(Clone, Debug)]
+pub struct Args {
+    pub protocol: Protocol,
+    pub out: PathBuf,
+    pub plots: bool,
+    pub time_limit_s: f64,
+}
+
+fn value<'a>(it: &mut impl Iterator<Item = &'a String>, flag: &str) -> anyhow::Result<&'a str> {
+    it.next()
+        .map(String::as_str)
+        .with_context(|| format!("{flag} needs a value\n\n{USAGE}"))
+}
+
+/// Parses the arguments after the program name; `Ok(None)` for `--help`.
+pub fn parse(args: &[String]) -> anyhow::Result<Option<Args>> {
+    let mut scenes = "test1_obstacles,test2_crowd,test3_indoor".to_string();
+    let mut runs = 100usize;
+    let mut seed = 1u64;
+    let mut methods = "all".to_string();
+    let mut perception = Perception::GroundTruth;
+    let mut threads = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let mut out = PathBuf::from("results");
+    let mut progress = true;
+    let mut plots = true;
+    let mut time_limit_s: f64 = 60.0;
+    let mut it = args.iter();
+    while let Some(a) = it.next() {
+        match a.as_str() {
+            "-h" | "--help" => return Ok(None),
+            "--scenes" => scenes = value(&mut it, a)?.to_string(),
+            "--runs" => {
+                runs = value(&mut it, a)?
+                    .parse()
+                    .context("--runs must be a positive integer")?;
+                if runs == 0 {
+                    bail!("--runs must be at least 1");
+                }
+            }
+            "--seed" => {
+                seed = value(&mut it, a)?
+                    .parse()
+                    .context("--seed must be an integer")?
+            }
+            "--methods" => methods = value(&mut it, a)?.to_string(),
+            "--perception" => {
+                perception = match value(&mut it, a)? {
+                    "ground_truth" => Perception::GroundTruth,
+                    "leg_tracker" => Perception::LegTracker,
+                    other => bail!("--perception {other}: expected ground_truth or leg_tracker"),
+                }
+            }
+            "--threads" => {
+                threads = value(&mut it, a)?
+                    .parse()
+                    .context("--threads must be a positive integer")?;
+                if threads == 0 {
+                    bail!("--threads must be at least 1");
+                }
+            }
+            "--out" => out = PathBuf::from(value(&mut it, a)?),
+            "--no-progress" => progress = false,
+            "--no-plots" => plots = false,
+            "--time-limit-s" => {
+                time_limit_s = value(&mut it, a)?
+                    .parse()
+                    .context("--time-limit-s must be a number")?;
+                if !(time_limit_s.is_finite() && time_limit_s > 0.0 && time_limit_s <= 3600.0) {
+                    bail!("--time-limit-s {time_limit_s}: allowed (0, 3600]");
+                }
+            }
+            other => bail!("unknown argument `{other}`\n\n{USAGE}"),
+        }
+    }
+    let scenes: Vec<String> = scenes
+        .split(',')
+        .map(str::trim)
+        .filter(|s| !s.is_empty())
+        .map(String::from)
+        .collect();
+    if scenes.is_empty() {
+        bail!("--scenes is empty");
+    }
+    let methods = protocol::parse_methods(&methods)?;
+    if methods.is_empty() {
+        bail!("--methods is empty");
+    }
+    Ok(Some(Args {
+        protocol: Protocol {
+            scenes,
+            methods,
+            runs,
+            first_seed: seed,
+            threads,
+            perception,
+            progress,
+        },
+        out,
+        plots,
+        time_limit_s,
+    }))
+}
+
+/// File-name-safe form of a method name.
+pub fn slug(s: &str) -> String {
+    s.chars()
+        .map(|c| if c.is_ascii_alphanumeric() { c } else { '_' })
+        .collect::<String>()
+        .trim_matches('_')
+        .to_string()
+}
+
+fn write(path: &Path, bytes: impl AsRef<[u8]>) -> anyhow::Result<()> {
+    std::fs::write(path, bytes).with_context(|| format!("writing {}", path.display()))
+}
+
+/// What a finished run reports.
+#[derive(Debug)]
+pub struct Outcome {
+    pub records: Vec<RunRecord>,
+    pub summaries: Vec<Summary>,
+    pub wall_s: f64,
+}
+
+/// Runs the protocol and writes the results directory. `command_line` is recorded as given.
+pub fn run(args: &Args, command_line: &str) -> anyhow::Result<Outcome> {
+    let mut params = LoopParams::default();
+    params.sim.episode.time_limit_s = args.time_limit_s;
+    let p = &args.protocol;
+    std::fs::create_dir_all(&args.out)
+        .with_context(|| format!("creating {}", args.out.display()))?;
+    let t0 = Instant::now();
+    let records = protocol::run(p, &params)?;
+    let wall_s = t0.elapsed().as_secs_f64();
+    let method_names: Vec<String> = p.methods.iter().map(|m| m.name.clone()).collect();
+    let mut summaries = Vec::new();
+    for s in &p.scenes {
+        for m in &method_names {
+            let rs: Vec<&RunRecord> = records
+                .iter()
+                .filter(|r| &r.scene == s && &r.method == m)
+                .collect();
+            summaries.push(summarise(s, m, &rs));
+        }
+    }
+    let mut md = format!(
+        "# Evaluation results\n\n{} runs per scene and method, time limit {} s, perception {}, {} threads, {:.1} s wall.\n\n",
+        p.runs,
+        args.time_limit_s,
+        p.perception.as_str(),
+        p.threads,
+        wall_s
+    );
+    md.push_str(&report::markdown(&summaries, &p.scenes, &method_names));
+    md.push_str("\n## Plot legend\n\nBars and lines in this order of colours: ");
+    for (i, m) in method_names.iter().enumerate() {
+        let c = report::PALETTE[i % report::PALETTE.len()];
+        let _ = write!(md, "{m} = rgb({},{},{}); ", c[0], c[1], c[2]);
+    }
+    md.push_str("\nGroups left to right: ");
+    md.push_str(&p.scenes.join(", "));
+    md.push('\n');
+    write(&args.out.join("table.md"), &md)?;
+    write(
+        &args.out.join("table.csv"),
+        report::csv(&summaries, &p.scenes, &method_names),
+    )?;
+    let mut runs_csv = String::from(
+        "scene,method,seed,complete,time_s,distance_m,collided,active_collisions,contact_samples,min_person_distance_m,personal_intrusions,intimate_intrusions,planner_failures,control_cycles,wall_s\n",
+    );
+    for r in &records {
+        let m = &r.metrics;
+        let _ = writeln!(
+            runs_csv,
+            "{},\"{}\",{},{},{:.3},{:.3},{},{},{},{:.3},{},{},{},{},{:.3}",
+            r.scene,
+            r.method,
+            r.seed,
+            m.complete,
+            m.time_s,
+            m.distance_m,
+            m.collided,
+            m.active_collisions,
+            m.contact_samples,
+            m.min_person_distance_m,
+            m.personal_intrusions,
+            m.intimate_intrusions,
+            r.planner_failures,
+            r.control_cycles,
+            r.wall_s
+        );
+    }
+    write(&args.out.join("runs.csv"), runs_csv)?;
+    let seeds: Vec<String> = p.seeds().iter().map(u64::to_string).collect();
+    write(
+        &args.out.join("command.txt"),
+        format!(
+            "{command_line}\n\ntime limit: {} s\nscenes: {}\nmethods: {}\nperception: {}\nseeds (every method): {}\nwall: {wall_s:.1} s on {} threads\ngit: {}\n",
+            args.time_limit_s,
+            p.scenes.join(","),
+            method_names.join(","),
+            p.perception.as_str(),
+            seeds.join(","),
+            p.threads,
+            git_describe()
+        ),
+    )?;
+    if args.plots {
+        plots(args, &params, &summaries, &method_names)?;
+    }
+    Ok(Outcome {
+        records,
+        summaries,
+        wall_s,
+    })
+}
+
+fn git_describe() -> String {
+    std::process::Command::new("git")
+        .args(["rev-parse", "--short", "HEAD"])
+        .output()
+        .ok()
+        .filter(|o| o.status.success())
+        .map_or_else(
+            || "unknown".into(),
+            |o| String::from_utf8_lossy(&o.stdout).trim().to_string(),
+        )
+}
+
+fn plots(
+    args: &Args,
+    params: &LoopParams,
+    summaries: &[Summary],
+    methods: &[String],
+) -> anyhow::Result<()> {
+    let p = &args.protocol;
+    let dir = args.out.join("plots");
+    std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
+    type Metric = (&'static str, fn(&Summary) -> f64);
+    let metrics: [Metric; 6] = [
+        ("complete", |s| s.complete.count as f64),
+        ("mean_time_s", |s| s.mean_time_s),
+        ("mean_distance_m", |s| s.mean_distance_m),
+        ("collided_runs", |s| s.collided.count as f64),
+        ("tcc", |s| s.tcc as f64),
+        ("personal_intrusions", |s| s.personal_intrusions as f64),
+    ];
+    for (name, f) in metrics {
+        let values: Vec<Vec<f64>> = p
+            .scenes
+            .iter()
+            .map(|s| {
+                methods
+                    .iter()
+                    .map(|m| {
+                        summaries
+                            .iter()
+                            .find(|x| &x.scene == s && &x.method == m)
+                            .map_or(f64::NAN, f)
+                    })
+                    .collect()
+            })
+            .collect();
+        let png = report::bar_chart(&values).rasterise(20.0)?.to_png()?;
+        write(&dir.join(format!("bars_{name}.png")), png)?;
+    }
+    // A sample run per scene and method (the first seed), with the weights over time.
+    let mut lp = params.clone();
+    lp.perception = p.perception;
+    lp.record_every_ticks = 5;
+    let lp = Arc::new(lp);
+    let seed = p.first_seed;
+    for s in &p.scenes {
+        let sim = Arc::new(protocol::scene_sim(s, &lp)?);
+        for m in &p.methods {
+            let (_, ep) = protocol::run_one(Arc::clone(&sim), Arc::clone(&lp), s, m, seed)
+                .with_context(|| format!("sample run {s} / {} / seed {seed}", m.name))?;
+            let pic = ep.track().picture(
+                ep.sim().world(),
+                &ep.sim().params().robot.footprint,
+                Some(ep.sim_state()),
+                10,
+            );
+            let base = format!("sample_{}_{}", slug(s), slug(&m.name));
+            write(
+                &dir.join(format!("{base}.png")),
+                pic.rasterise(20.0)?.to_png()?,
+            )?;
+            let w = report::weights_plot(&ep.stats().actions, ep.metrics().time_s);
+            write(
+                &dir.join(format!("weights_{}_{}.png", slug(s), slug(&m.name))),
+                w.rasterise(10.0)?.to_png()?,
+            )?;
+        }
+    }
+    Ok(())
+}
