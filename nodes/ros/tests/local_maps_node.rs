@@ -12,7 +12,7 @@ use std::process::{Command, ExitCode};
 use std::time::Duration;
 
 use swan_common::{DVec2, GridMap, Pose2, Time};
-use swan_local_maps::{GREY, LocalMapsParams, encode_observation};
+use swan_local_maps::{GREY, LocalMapsParams, WHITE, encode_observation};
 use swan_msgs::nav_msgs::OccupancyGrid;
 use swan_msgs::people_msgs::{People, Person as PersonMsg};
 use swan_msgs::sensor_msgs::LaserScan;
@@ -375,6 +375,12 @@ fn counts_malformed_input_and_runs_on_one_lidar() -> CaseResult {
         let costmaps = node
             .subscription::<OccupancyGrid>("/local_costmap", Qos::reliable().with_depth(200))
             .map_err(|e| e.to_string())?;
+        let static_maps = node
+            .subscription::<OccupancyGrid>(
+                "/weight_policy/static_map",
+                Qos::reliable().with_depth(200),
+            )
+            .map_err(|e| e.to_string())?;
         let scan_pub = node
             .publisher::<LaserScan>("/scan_front", Qos::sensor_data())
             .map_err(|e| e.to_string())?;
@@ -442,9 +448,13 @@ fn counts_malformed_input_and_runs_on_one_lidar() -> CaseResult {
         // Still publishing afterwards, at the front lidar's rate.
         while costmaps.try_recv().map_err(|e| e.to_string())?.is_some() {}
         let mut stamps = Vec::new();
+        let mut last = None;
         while stamps.len() < 10 {
             match tokio::time::timeout(WAIT, costmaps.recv()).await {
-                Ok(Ok(r)) => stamps.push(convert::time_from_msg(&r.msg.header.stamp).as_secs_f64()),
+                Ok(Ok(r)) => {
+                    stamps.push(convert::time_from_msg(&r.msg.header.stamp).as_secs_f64());
+                    last = Some(r.msg);
+                }
                 _ => {
                     return Err(format!(
                         "costmaps stopped after malformed input\n{}",
@@ -453,9 +463,65 @@ fn counts_malformed_input_and_runs_on_one_lidar() -> CaseResult {
                 }
             }
         }
+        // A valid plan after the malformed ones is drawn white into I_s: a straight line east
+        // from the robot, starting at the latest map's stamp.
+        let (last_stamp, last_costmap) = grid(&last.ok_or("no costmap")?)?;
+        let robot = last_costmap.origin_m + DVec2::new(6.0, 6.0);
+        let mut plan = PolyTrajectory::default();
+        plan.header = convert::header(last_stamp, "odom");
+        plan.start_time = convert::time_to_msg(last_stamp);
+        let mut coefficients = [0.0; 12];
+        coefficients[0] = robot.x;
+        coefficients[1] = 1.0;
+        coefficients[6] = robot.y;
+        plan.pieces = vec![PolyPiece {
+            duration: 3.0,
+            coefficients,
+        }];
+        while static_maps.try_recv().map_err(|e| e.to_string())?.is_some() {}
+        traj_pub.publish(plan).await.map_err(|e| e.to_string())?;
+        let mut drawn = None;
+        for _ in 0..30 {
+            match tokio::time::timeout(WAIT, static_maps.recv()).await {
+                Ok(Ok(r)) => {
+                    let (_, g) = grid(&r.msg)?;
+                    let white: Vec<usize> =
+                        (0..g.data.len()).filter(|&i| g.data[i] == WHITE).collect();
+                    if !white.is_empty() {
+                        drawn = Some((g, white));
+                        break;
+                    }
+                }
+                _ => return Err(format!("I_s stopped\n{}", maps.report())),
+            }
+        }
+        let Some((g, white)) = drawn else {
+            return Err(format!(
+                "the plan was never drawn into I_s\n{}",
+                maps.report()
+            ));
+        };
+        // East of the robot along its row (the robot moved little since): 2 m and more of cells.
+        let robot_row = ((robot.y - g.origin_m.y) / 0.1).floor() as i64;
+        let east = white
+            .iter()
+            .filter(|&&i| ((i / 50) as i64 - robot_row).abs() <= 1 && i % 50 >= 24)
+            .count();
+        if east < 20 || east * 10 < white.len() * 9 {
+            return Err(format!(
+                "{} white cells, {east} east of the robot on its row",
+                white.len()
+            ));
+        }
+
+        println!(
+            "plan: {} white cells in I_s, {east} east of the robot",
+            white.len()
+        );
         let status = maps.interrupt()?;
         expect_success(&mut maps, status)?;
         let s = summary(&mut maps)?;
+        println!("{s:?}");
         let get = |k: &str| s.get(k).copied().unwrap_or(0.0);
         if get("scans_malformed") < 5.0
             || get("trajectories_malformed") < 1.0
