@@ -307,6 +307,14 @@ impl TrackerState {
     pub fn has_trajectory(&self) -> bool {
         self.active.is_some()
     }
+
+    /// Drops the trajectory being followed (the planner sent an empty one: "no plan, stop").
+    /// The next [`update`] idles: it brakes from the last command within
+    /// `limits.max_decel_mps2`, as at the end of a trajectory.
+    pub fn clear_trajectory(&mut self) {
+        self.active = None;
+        self.prev = None;
+    }
 }
 
 fn yaw_rate_of(params: &TrajTrackerParams, speed: f64, turn: f64) -> f64 {
@@ -992,6 +1000,39 @@ mod tests {
         assert_eq!(st.counters.odometry_missing, 1);
         assert_eq!(st.counters.obstacles_stale, 1);
         assert_eq!(st.counters.braking_cycles, 10);
+    }
+
+    #[test]
+    fn clearing_the_trajectory_brakes_within_the_rate_limit() {
+        let params = TrajTrackerParams::default();
+        let mut st = TrackerState::new();
+        st.cmd_speed_mps = 1.0;
+        st.cmd_time = Some(Time::ZERO);
+        st.had_trajectory = true;
+        st.active = Some(Active {
+            traj: crate::scenarios::straight(Pose2::IDENTITY, 1.0, 1.0, 5.0).expect("trajectory"),
+            received: Time::ZERO,
+            ref_time_s: None,
+            delay_s: 0.0,
+            arrived: false,
+        });
+        st.clear_trajectory();
+        assert!(!st.has_trajectory());
+        let out = update(
+            &params,
+            &mut st,
+            TrackerInput {
+                now: Time::from_secs_f64(0.02),
+                ..TrackerInput::default()
+            },
+        );
+        assert_eq!(out.mode, Mode::Idle);
+        let expected = 1.0 - params.limits.max_decel_mps2 * 0.02;
+        assert!(
+            (out.cmd_vel.linear_x_mps - expected).abs() < 1e-9,
+            "{:?}",
+            out.cmd_vel
+        );
     }
 
     #[test]
