@@ -467,17 +467,18 @@ fn counts_malformed_input_and_runs_on_one_lidar() -> CaseResult {
         // from the robot, starting at the latest map's stamp.
         let (last_stamp, last_costmap) = grid(&last.ok_or("no costmap")?)?;
         let robot = last_costmap.origin_m + DVec2::new(6.0, 6.0);
-        let mut plan = PolyTrajectory::default();
-        plan.header = convert::header(last_stamp, "odom");
-        plan.start_time = convert::time_to_msg(last_stamp);
         let mut coefficients = [0.0; 12];
         coefficients[0] = robot.x;
         coefficients[1] = 1.0;
         coefficients[6] = robot.y;
-        plan.pieces = vec![PolyPiece {
-            duration: 3.0,
-            coefficients,
-        }];
+        let plan = PolyTrajectory {
+            header: convert::header(last_stamp, "odom"),
+            start_time: convert::time_to_msg(last_stamp),
+            pieces: vec![PolyPiece {
+                duration: 3.0,
+                coefficients,
+            }],
+        };
         while static_maps.try_recv().map_err(|e| e.to_string())?.is_some() {}
         traj_pub.publish(plan).await.map_err(|e| e.to_string())?;
         let mut drawn = None;
