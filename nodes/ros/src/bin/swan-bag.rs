@@ -1,0 +1,1211 @@
+//! `swan-bag`: rosbag2 (MCAP) bags over DDS, and the in-process replay through the cores.
+//!
+//! ```text
+//! swan-bag record [-o DIR] [--topics T[:TYPE]...|--all] [--max-bag-size BYTES]
+//!                 [--max-bag-duration S] [--compression zstd|none]
+//! swan-bag play BAG [--rate R] [--start-offset S] [--duration S] [--topics T...]
+//!               [--remap FROM:=TO ...] [--loop] [--clock] [--fast]
+//! swan-bag info BAG
+//! swan-bag replay BAG -o OUT [--params FILE...]
+//! ```
+//! ROS arguments go after `--ros-args` as for every node (`-p use_sim_time:=true`). The
+//! `swan` command dispatches `swan bag ARGS` here. See `docs/nodes/bag.md`.
+
+use anyhow::{Context as _, bail};
+use futures::future::BoxFuture;
+use serde::{Deserialize, Serialize};
+use std::collections::{BTreeMap, HashMap, VecDeque};
+use std::path::{Path, PathBuf};
+use std::sync::mpsc;
+use std::time::{Duration, Instant};
+use swan_bag::qos::{Durability, Reliability};
+use swan_bag::{
+    BagReader, BagWriter, ChunkCompression, Filter, QosProfile, TopicId, TopicSpec, WriterOptions,
+};
+use swan_common::params::{NodeParams, Violation};
+use swan_common::{DVec2, Pose2, Time};
+use swan_msgs::RosMessage;
+use swan_ros::{Node, Qos, convert};
+
+/// How long `play --wait-for-subscribers` waits for every played topic to be subscribed.
+const WAIT_FOR_SUBSCRIBERS: Duration = Duration::from_secs(60);
+
+const USAGE: &str = "usage:
+  swan-bag record [-o DIR] [--topics T[:TYPE]...|--all] [--max-bag-size BYTES] [--max-bag-duration S] [--compression zstd|none]
+  swan-bag play BAG [--rate R] [--start-offset S] [--duration S] [--topics T...] [--remap FROM:=TO ...] [--loop] [--clock] [--fast] [--delay S] [--wait-for-subscribers]
+  swan-bag info BAG
+  swan-bag replay BAG -o OUT [--params FILE...]";
+
+/// The node's own params (the commands take options on the command line).
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+struct BagParams {}
+
+impl NodeParams for BagParams {
+    fn validate(&self) -> Result<(), Violation> {
+        Ok(())
+    }
+}
+
+/// QoS a recorder subscribes with, matching what the topic's publisher offers.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Kind {
+    /// Best effort, volatile: scans, `/clock`.
+    Sensor,
+    /// Reliable, volatile (also matches transient-local publishers).
+    Reliable,
+    /// Reliable, transient local, with the publisher's depth: late joiners get the history.
+    Latched(usize),
+}
+
+impl Kind {
+    /// The subscription QoS: deep queues so that bursts are not dropped before the writer.
+    fn reader(self) -> Qos {
+        match self {
+            Kind::Sensor => Qos::sensor_data().with_depth(1000),
+            Kind::Reliable => Qos::reliable().with_depth(1000),
+            Kind::Latched(d) => Qos::latched().with_depth(d.max(1)),
+        }
+    }
+
+    /// What the bag records as the publisher's offered profile.
+    fn offered(self) -> QosProfile {
+        match self {
+            Kind::Sensor => QosProfile::sensor_data(),
+            Kind::Reliable => QosProfile::reliable(),
+            Kind::Latched(d) => {
+                QosProfile::keep_last(d as u64, Reliability::Reliable, Durability::TransientLocal)
+            }
+        }
+    }
+
+    /// The publisher QoS for a bag topic's first offered profile.
+    fn from_offered(q: Option<&QosProfile>) -> Kind {
+        match q {
+            Some(q) if q.durability == Durability::TransientLocal => {
+                Kind::Latched(q.depth.clamp(1, 1000) as usize)
+            }
+            Some(q) if q.reliability == Reliability::BestEffort => Kind::Sensor,
+            _ => Kind::Reliable,
+        }
+    }
+
+    fn writer(self) -> Qos {
+        match self {
+            Kind::Sensor => Qos::sensor_data(),
+            Kind::Reliable => Qos::reliable().with_depth(100),
+            Kind::Latched(d) => Qos::latched().with_depth(d),
+        }
+    }
+}
+
+/// The stack's topics: name, type, QoS of their publishers.
+const STACK_TOPICS: &[(&str, &str, Kind)] = &[
+    ("/clock", "rosgraph_msgs/Clock", Kind::Sensor),
+    ("/scan_front", "sensor_msgs/LaserScan", Kind::Sensor),
+    ("/scan_rear", "sensor_msgs/LaserScan", Kind::Sensor),
+    ("/odom", "nav_msgs/Odometry", Kind::Reliable),
+    ("/tf", "tf2_msgs/TFMessage", Kind::Reliable),
+    ("/tf_static", "tf2_msgs/TFMessage", Kind::Latched(1)),
+    ("/sim/people", "people_msgs/People", Kind::Reliable),
+    ("/people", "people_msgs/People", Kind::Reliable),
+    ("/goal_pose", "geometry_msgs/PoseStamped", Kind::Latched(1)),
+    ("/plan", "nav_msgs/Path", Kind::Reliable),
+    ("/sim/events", "swan_msgs/EpisodeEvent", Kind::Latched(100)),
+    ("/local_costmap", "nav_msgs/OccupancyGrid", Kind::Reliable),
+    (
+        "/weight_policy/static_map",
+        "nav_msgs/OccupancyGrid",
+        Kind::Reliable,
+    ),
+    (
+        "/weight_policy/people_map",
+        "nav_msgs/OccupancyGrid",
+        Kind::Reliable,
+    ),
+    (
+        "/st_planner/weights",
+        "swan_msgs/PlannerWeights",
+        Kind::Reliable,
+    ),
+    (
+        "/st_planner/trajectory",
+        "swan_msgs/PolyTrajectory",
+        Kind::Reliable,
+    ),
+    (
+        "/st_planner/status",
+        "swan_msgs/PlannerStatus",
+        Kind::Reliable,
+    ),
+    ("/cmd_vel", "geometry_msgs/Twist", Kind::Reliable),
+];
+
+/// `pkg/msg/Type` or `pkg/Type` to `pkg/Type`.
+fn short_type(name: &str) -> String {
+    name.replace("/msg/", "/")
+}
+
+// ---------------------------------------------------------------------------------------------
+// Type dispatch
+
+/// One received message for the writer thread.
+struct Sample {
+    topic: usize,
+    log_time: Time,
+    publish_time: Time,
+    cdr: Vec<u8>,
+}
+
+/// A publisher of one bag topic, fed CDR bytes (decoded here, then published typed).
+trait RawPublisher: Send + Sync {
+    fn publish<'a>(&'a self, cdr: &'a [u8]) -> BoxFuture<'a, anyhow::Result<()>>;
+    fn subscription_count(&self) -> usize;
+}
+
+struct TypedPublisher<M: RosMessage>(swan_ros::Publisher<M>);
+
+impl<M: RosMessage + Send + Sync + 'static> RawPublisher for TypedPublisher<M> {
+    fn publish<'a>(&'a self, cdr: &'a [u8]) -> BoxFuture<'a, anyhow::Result<()>> {
+        Box::pin(async move {
+            let msg: M = swan_msgs::decode(cdr)
+                .map_err(|e| anyhow::anyhow!("undecodable {}: {e}", M::type_name()))?;
+            self.0.publish(msg).await?;
+            Ok(())
+        })
+    }
+
+    fn subscription_count(&self) -> usize {
+        self.0.subscription_count()
+    }
+}
+
+macro_rules! known_types {
+    ($($ty:ty => $name:literal,)*) => {
+        const KNOWN: &[&str] = &[$($name),*];
+
+        /// `ros2msg` definition of a known type (`pkg/Type`).
+        fn definition_of(name: &str) -> Option<(String, String)> {
+            match name {
+                $($name => Some((<$ty>::type_name(), <$ty>::definition())),)*
+                _ => None,
+            }
+        }
+
+        fn spawn_recorder(
+            name: &str, node: &Node, topic: &str, kind: Kind, index: usize,
+            tx: mpsc::Sender<Sample>,
+        ) -> anyhow::Result<tokio::task::JoinHandle<u64>> {
+            match name {
+                $($name => record_topic::<$ty>(node, topic, kind, index, tx),)*
+                other => bail!("unknown type `{other}`; known: {}", KNOWN.join(", ")),
+            }
+        }
+
+        fn make_publisher(
+            name: &str, node: &Node, topic: &str, kind: Kind,
+        ) -> anyhow::Result<Option<Box<dyn RawPublisher>>> {
+            Ok(match name {
+                $($name => Some(Box::new(TypedPublisher(node.publisher::<$ty>(topic, kind.writer())?))),)*
+                _ => None,
+            })
+        }
+    };
+}
+
+known_types! {
+    swan_msgs::sensor_msgs::LaserScan => "sensor_msgs/LaserScan",
+    swan_msgs::swan_msgs::PlannerWeights => "swan_msgs/PlannerWeights",
+    swan_msgs::swan_msgs::PolyTrajectory => "swan_msgs/PolyTrajectory",
+    swan_msgs::swan_msgs::PlannerStatus => "swan_msgs/PlannerStatus",
+    swan_msgs::swan_msgs::EpisodeEvent => "swan_msgs/EpisodeEvent",
+    swan_msgs::rosgraph_msgs::Clock => "rosgraph_msgs/Clock",
+    swan_msgs::geometry_msgs::Twist => "geometry_msgs/Twist",
+    swan_msgs::geometry_msgs::TwistStamped => "geometry_msgs/TwistStamped",
+    swan_msgs::geometry_msgs::PoseStamped => "geometry_msgs/PoseStamped",
+    swan_msgs::nav_msgs::Odometry => "nav_msgs/Odometry",
+    swan_msgs::nav_msgs::Path => "nav_msgs/Path",
+    swan_msgs::nav_msgs::OccupancyGrid => "nav_msgs/OccupancyGrid",
+    swan_msgs::tf2_msgs::TFMessage => "tf2_msgs/TFMessage",
+    swan_msgs::people_msgs::People => "people_msgs/People",
+    swan_msgs::visualization_msgs::MarkerArray => "visualization_msgs/MarkerArray",
+}
+
+// ---------------------------------------------------------------------------------------------
+// Small option parsing helpers
+
+fn number(opt: &str, v: &str, min: f64) -> anyhow::Result<f64> {
+    v.parse::<f64>()
+        .ok()
+        .filter(|x| x.is_finite() && *x >= min)
+        .with_context(|| format!("{opt} `{v}`: allowed a number >= {min}"))
+}
+
+/// Takes the values after a multi-valued option, up to the next `-...`.
+fn values<'a>(it: &mut std::iter::Peekable<std::slice::Iter<'a, String>>) -> Vec<&'a String> {
+    let mut out = Vec::new();
+    while let Some(v) = it.peek() {
+        if v.starts_with('-') {
+            break;
+        }
+        out.push(*v);
+        it.next();
+    }
+    out
+}
+
+// ---------------------------------------------------------------------------------------------
+// record
+
+struct RecordOptions {
+    dir: PathBuf,
+    topics: Vec<(String, String, Kind)>,
+    writer: WriterOptions,
+}
+
+fn parse_record(args: &[String]) -> anyhow::Result<RecordOptions> {
+    let mut dir = None;
+    let mut topics: Option<Vec<(String, String, Kind)>> = None;
+    let mut writer = WriterOptions::default();
+    let mut it = args.iter().peekable();
+    while let Some(a) = it.next() {
+        let mut value = || {
+            it.next()
+                .with_context(|| format!("`{a}` needs a value\n{USAGE}"))
+        };
+        match a.as_str() {
+            "-o" | "--output" => dir = Some(PathBuf::from(value()?)),
+            "--all" => topics = None,
+            "--topics" => {
+                let mut chosen = Vec::new();
+                for t in values(&mut it) {
+                    chosen.push(topic_spec(t)?);
+                }
+                if chosen.is_empty() {
+                    bail!("--topics needs at least one topic\n{USAGE}");
+                }
+                topics = Some(chosen);
+            }
+            "--max-bag-size" => {
+                let v = value()?;
+                let n: u64 = v.parse().ok().filter(|n| *n >= 4096).with_context(|| {
+                    format!("--max-bag-size `{v}`: allowed an integer >= 4096 (bytes)")
+                })?;
+                writer.split_size_bytes = Some(n);
+            }
+            "--max-bag-duration" => {
+                let s = number(a, value()?, 0.001)?;
+                writer.split_duration_ns = Some((s * 1e9) as u64);
+            }
+            "--compression" => {
+                writer.compression = match value()?.as_str() {
+                    "zstd" => ChunkCompression::Zstd { level: 0 },
+                    "none" => ChunkCompression::None,
+                    v => bail!("--compression `{v}`: allowed zstd, none"),
+                }
+            }
+            s => bail!("unknown option `{s}` for record\n{USAGE}"),
+        }
+    }
+    let dir = dir.unwrap_or_else(|| {
+        let secs = std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .map_or(0, |d| d.as_secs());
+        PathBuf::from(format!("swan_bag_{secs}"))
+    });
+    let topics = topics.unwrap_or_else(|| {
+        STACK_TOPICS
+            .iter()
+            .map(|(n, t, k)| ((*n).to_owned(), (*t).to_owned(), *k))
+            .collect()
+    });
+    Ok(RecordOptions {
+        dir,
+        topics,
+        writer,
+    })
+}
+
+/// `T` (a stack topic) or `T:TYPE` (`TYPE` known, reliable volatile QoS).
+fn topic_spec(t: &str) -> anyhow::Result<(String, String, Kind)> {
+    let (name, ty) = match t.split_once(':') {
+        Some((n, ty)) => (n, Some(short_type(ty))),
+        None => (t, None),
+    };
+    let name = if name.starts_with('/') {
+        name.to_owned()
+    } else {
+        format!("/{name}")
+    };
+    let stack = STACK_TOPICS.iter().find(|(n, _, _)| *n == name);
+    match (ty, stack) {
+        (Some(ty), _) if !KNOWN.contains(&ty.as_str()) => {
+            bail!(
+                "topic {name}: unknown type `{ty}`; known: {}",
+                KNOWN.join(", ")
+            )
+        }
+        (Some(ty), Some((_, sty, k))) if ty == *sty => Ok((name, ty, *k)),
+        (Some(ty), _) => Ok((name, ty, Kind::Reliable)),
+        (None, Some((_, ty, k))) => Ok((name, (*ty).to_owned(), *k)),
+        (None, None) => {
+            bail!("topic {name} is not one of the stack's; give its type as {name}:pkg/msg/Type")
+        }
+    }
+}
+
+fn record_topic<M: RosMessage + Send + Sync + 'static>(
+    node: &Node,
+    topic: &str,
+    kind: Kind,
+    index: usize,
+    tx: mpsc::Sender<Sample>,
+) -> anyhow::Result<tokio::task::JoinHandle<u64>> {
+    let sub = node.subscription::<M>(topic, kind.reader())?;
+    let clock = node.clock().clone();
+    let shutdown = node.shutdown().clone();
+    Ok(tokio::spawn(async move {
+        let mut count = 0u64;
+        let mut errors = 0u64;
+        let mut take = |r: Result<swan_ros::Received<M>, swan_ros::RecvError>, count: &mut u64| {
+            let now = clock.now();
+            match r {
+                Ok(r) => match swan_msgs::try_encode(&r.msg) {
+                    Ok(cdr) => {
+                        *count += 1;
+                        let _ = tx.send(Sample {
+                            topic: index,
+                            log_time: now,
+                            publish_time: r.source_time.unwrap_or(now),
+                            cdr,
+                        });
+                    }
+                    Err(e) => {
+                        errors += 1;
+                        log::warn!(
+                            "{}: not re-encodable, dropped ({errors} so far): {e}",
+                            sub.topic()
+                        );
+                    }
+                },
+                Err(e) => {
+                    errors += 1;
+                    log::warn!("{e} ({errors} so far)");
+                }
+            }
+        };
+        loop {
+            tokio::select! {
+                biased;
+                r = sub.recv() => take(r, &mut count),
+                _ = shutdown.wait() => {
+                    // What DDS already delivered is written too.
+                    loop {
+                        match sub.try_recv() {
+                            Ok(Some(r)) => take(Ok(r), &mut count),
+                            Ok(None) => break,
+                            Err(e) => take(Err(e), &mut count),
+                        }
+                    }
+                    break;
+                }
+            }
+        }
+        count
+    }))
+}
+
+fn record(ctx: swan_ros::NodeContext, args: &[String]) -> anyhow::Result<()> {
+    let o = parse_record(args)?;
+    if o.dir.exists() {
+        bail!("{}: already exists; choose another -o", o.dir.display());
+    }
+    let mut writer = BagWriter::create(&o.dir, o.writer.clone())
+        .with_context(|| format!("creating {}", o.dir.display()))?;
+    let mut ids: Vec<TopicId> = Vec::new();
+    for (name, ty, kind) in &o.topics {
+        let (type_name, definition) = definition_of(ty).context("known type")?;
+        ids.push(writer.add_topic(TopicSpec {
+            name: name.clone(),
+            type_name,
+            definition,
+            qos: vec![kind.offered()],
+            type_description_hash: String::new(),
+        })?);
+    }
+    let (tx, rx) = mpsc::channel::<Sample>();
+    let names: Vec<String> = o.topics.iter().map(|t| t.0.clone()).collect();
+    let writer_thread = std::thread::spawn(
+        move || -> anyhow::Result<(swan_bag::BagMetadata, Vec<u64>)> {
+            let mut counts = vec![0u64; ids.len()];
+            let mut last_flush = Instant::now();
+            loop {
+                match rx.recv_timeout(Duration::from_millis(200)) {
+                    Ok(s) => {
+                        writer.write_raw(ids[s.topic], s.log_time, s.publish_time, &s.cdr)?;
+                        counts[s.topic] += 1;
+                    }
+                    Err(mpsc::RecvTimeoutError::Timeout) => {}
+                    Err(mpsc::RecvTimeoutError::Disconnected) => break,
+                }
+                if last_flush.elapsed() >= Duration::from_millis(500) {
+                    writer.flush()?;
+                    last_flush = Instant::now();
+                }
+            }
+            Ok((writer.close()?, counts))
+        },
+    );
+    let dir = o.dir.clone();
+    let topics = o.topics.clone();
+    let result = ctx.run(move |node| async move {
+        let mut tasks = Vec::new();
+        for (i, (name, ty, kind)) in topics.iter().enumerate() {
+            tasks.push(spawn_recorder(ty, &node, name, *kind, i, tx.clone())?);
+        }
+        drop(tx);
+        log::info!("recording {} topics to {}", tasks.len(), dir.display());
+        node.shutdown().wait().await;
+        for t in tasks {
+            let _ = t.await;
+        }
+        Ok(())
+    });
+    let (meta, counts) = writer_thread
+        .join()
+        .map_err(|_| anyhow::anyhow!("bag writer thread panicked"))??;
+    for (n, c) in names.iter().zip(&counts) {
+        log::info!("{n}: {c} messages");
+    }
+    log::info!(
+        "closed {}: {} messages in {} file(s)",
+        o.dir.display(),
+        meta.message_count,
+        meta.relative_file_paths.len()
+    );
+    result
+}
+
+// ---------------------------------------------------------------------------------------------
+// play
+
+struct PlayOptions {
+    bag: PathBuf,
+    rate: f64,
+    start_offset_s: f64,
+    duration_s: Option<f64>,
+    topics: Option<Vec<String>>,
+    remaps: Vec<(String, String)>,
+    looping: bool,
+    clock: bool,
+    fast: bool,
+    delay_s: f64,
+    wait_for_subscribers: bool,
+}
+
+fn parse_play(args: &[String]) -> anyhow::Result<PlayOptions> {
+    let mut o = PlayOptions {
+        bag: PathBuf::new(),
+        rate: 1.0,
+        start_offset_s: 0.0,
+        duration_s: None,
+        topics: None,
+        remaps: Vec::new(),
+        looping: false,
+        clock: false,
+        fast: false,
+        delay_s: 0.3,
+        wait_for_subscribers: false,
+    };
+    let mut bag = None;
+    let mut it = args.iter().peekable();
+    while let Some(a) = it.next() {
+        let mut value = || {
+            it.next()
+                .with_context(|| format!("`{a}` needs a value\n{USAGE}"))
+        };
+        match a.as_str() {
+            "--rate" | "-r" => {
+                o.rate = number(a, value()?, 0.0)?;
+                if o.rate <= 0.0 {
+                    bail!("--rate must be > 0 (use --fast for as fast as possible)");
+                }
+            }
+            "--start-offset" => o.start_offset_s = number(a, value()?, 0.0)?,
+            "--duration" => o.duration_s = Some(number(a, value()?, 0.0)?),
+            "--topics" => {
+                o.topics = Some(values(&mut it).into_iter().cloned().collect());
+            }
+            "--remap" | "-m" => {
+                for r in values(&mut it) {
+                    let (from, to) = r
+                        .split_once(":=")
+                        .with_context(|| format!("--remap `{r}`: expected FROM:=TO"))?;
+                    o.remaps.push((from.to_owned(), to.to_owned()));
+                }
+            }
+            "--loop" | "-l" => o.looping = true,
+            "--clock" => o.clock = true,
+            "--fast" => o.fast = true,
+            "--delay" | "-d" => o.delay_s = number(a, value()?, 0.0)?,
+            "--wait-for-subscribers" => o.wait_for_subscribers = true,
+            s if s.starts_with('-') => bail!("unknown option `{s}` for play\n{USAGE}"),
+            _ if bag.is_none() => bag = Some(PathBuf::from(a)),
+            _ => bail!("one bag only, got `{a}` too\n{USAGE}"),
+        }
+    }
+    o.bag = bag.with_context(|| format!("play needs a BAG\n{USAGE}"))?;
+    Ok(o)
+}
+
+fn print_report(what: &str, report: &swan_bag::ReadReport) {
+    if !report.is_clean() {
+        eprintln!("{what}: {report}");
+    }
+}
+
+fn play(ctx: swan_ros::NodeContext, args: &[String]) -> anyhow::Result<()> {
+    let o = parse_play(args)?;
+    let mut reader =
+        BagReader::open(&o.bag).with_context(|| format!("opening {}", o.bag.display()))?;
+    print_report(&format!("{}", o.bag.display()), reader.report());
+    let info = reader.info();
+    let Some(bag_start) = info.start else {
+        bail!("{}: no messages to play", o.bag.display());
+    };
+    let start = Time::from_nanos(bag_start.nanos + (o.start_offset_s * 1e9) as i64);
+    let end = o
+        .duration_s
+        .map(|d| Time::from_nanos(start.nanos + (d * 1e9) as i64));
+    let mut filter = Filter::all().window(Some(start), end);
+    if let Some(t) = &o.topics {
+        filter = filter.topics(t.iter().cloned());
+    }
+    ctx.run(move |node| async move {
+        // One publisher per connection topic; unknown types are skipped and counted.
+        let mut pubs: HashMap<String, Option<Box<dyn RawPublisher>>> = HashMap::new();
+        for c in reader.connections() {
+            if pubs.contains_key(&c.topic) || (o.clock && c.topic == "/clock") {
+                continue;
+            }
+            if o.topics.as_ref().is_some_and(|t| !t.contains(&c.topic)) {
+                continue;
+            }
+            let to = o
+                .remaps
+                .iter()
+                .find(|(f, _)| *f == c.topic)
+                .map_or(c.topic.clone(), |(_, t)| t.clone());
+            let kind = Kind::from_offered(c.qos().first());
+            let p = make_publisher(&short_type(&c.type_name), &node, &to, kind)?;
+            if p.is_none() {
+                log::warn!("{}: type {} unknown here, not played", c.topic, c.type_name);
+            }
+            pubs.insert(c.topic.clone(), p);
+        }
+        let clock = if o.clock {
+            Some(node.publisher::<swan_msgs::rosgraph_msgs::Clock>("/clock", Qos::sensor_data())?)
+        } else {
+            None
+        };
+        let shutdown = node.shutdown().clone();
+        if o.wait_for_subscribers {
+            let deadline = Instant::now() + WAIT_FOR_SUBSCRIBERS;
+            loop {
+                let waiting: Vec<&String> = pubs
+                    .iter()
+                    .filter(|(_, p)| p.as_ref().is_some_and(|p| p.subscription_count() == 0))
+                    .map(|(t, _)| t)
+                    .collect();
+                if waiting.is_empty() {
+                    break;
+                }
+                if Instant::now() >= deadline {
+                    bail!("no subscriber after {WAIT_FOR_SUBSCRIBERS:?} on {waiting:?}");
+                }
+                tokio::select! {
+                    _ = shutdown.wait() => return Ok(()),
+                    _ = tokio::time::sleep(Duration::from_millis(20)) => {}
+                }
+            }
+        }
+        // Give subscribers a moment to match, as `ros2 bag play --delay` does.
+        tokio::time::sleep(Duration::from_secs_f64(o.delay_s)).await;
+        let mut played = 0u64;
+        let mut skipped = 0u64;
+        let mut failed = 0u64;
+        let publish_clock = |t: Time| {
+            if let Some(c) = &clock {
+                let _ = c.publish_blocking(swan_msgs::rosgraph_msgs::Clock {
+                    clock: convert::time_to_msg(t),
+                });
+            }
+        };
+        'outer: loop {
+            let wall0 = Instant::now();
+            let mut msgs = reader.messages(&filter);
+            for m in msgs.by_ref() {
+                if shutdown.is_triggered() {
+                    break 'outer;
+                }
+                let Some(Some(p)) = pubs.get(m.topic()) else {
+                    skipped += 1;
+                    continue;
+                };
+                if !o.fast {
+                    let due = wall0
+                        + Duration::from_secs_f64(m.log_time.secs_since(start).max(0.0) / o.rate);
+                    // Sleep in steps so that /clock advances between sparse messages.
+                    loop {
+                        let now = Instant::now();
+                        if now >= due {
+                            break;
+                        }
+                        let step = (due - now).min(Duration::from_millis(10));
+                        tokio::select! {
+                            _ = shutdown.wait() => break 'outer,
+                            _ = tokio::time::sleep(step) => {}
+                        }
+                        let bag_now = start.nanos
+                            + (wall0.elapsed().as_secs_f64() * o.rate * 1e9) as i64;
+                        publish_clock(Time::from_nanos(bag_now.min(m.log_time.nanos)));
+                    }
+                }
+                publish_clock(m.log_time);
+                match p.publish(m.data()).await {
+                    Ok(()) => played += 1,
+                    Err(e) => {
+                        failed += 1;
+                        log::warn!("{}: {e} ({failed} failed so far)", m.topic());
+                    }
+                }
+            }
+            print_report("while reading", msgs.report());
+            if !o.looping {
+                break;
+            }
+        }
+        log::info!("played {played} messages ({skipped} of unknown or filtered types skipped, {failed} failed)");
+        // Let reliable readers fetch the last samples before the publishers go.
+        tokio::time::sleep(Duration::from_millis(500)).await;
+        Ok(())
+    })
+}
+
+// ---------------------------------------------------------------------------------------------
+// replay (in-process, no DDS)
+
+mod replay_core {
+    use super::*;
+    use swan_bag::Message;
+    use swan_leg_tracker::LegTrackerParams;
+    use swan_local_maps::{LocalMapsInput, LocalMapsParams, LocalMapsState, ScanInput};
+    use swan_st_planner::{
+        Goal, PlanSource, Planner, PlannerInput, PlannerState, ReplanReason, RobotState,
+        StPlannerParams,
+    };
+
+    pub const INPUTS: &[&str] = &[
+        "/scan_front",
+        "/scan_rear",
+        "/odom",
+        "/tf",
+        "/tf_static",
+        "/goal_pose",
+    ];
+    pub const OUTPUTS: &[&str] = &[
+        "/people",
+        "/local_costmap",
+        "/weight_policy/static_map",
+        "/weight_policy/people_map",
+        "/st_planner/trajectory",
+        "/st_planner/status",
+    ];
+
+    pub struct Params {
+        pub leg: LegTrackerParams,
+        pub maps: LocalMapsParams,
+        pub planner: StPlannerParams,
+    }
+
+    pub fn load_params(files: &[PathBuf]) -> anyhow::Result<Params> {
+        let leg = swan_common::params::load::<LegTrackerParams>("leg_tracker", "/", files, &[])?;
+        let maps = swan_common::params::load::<LocalMapsParams>("local_maps", "/", files, &[])?;
+        let planner = swan_common::params::load::<StPlannerParams>("st_planner", "/", files, &[])?;
+        Ok(Params {
+            leg: leg.params,
+            maps: maps.params,
+            planner: planner.params,
+        })
+    }
+
+    #[derive(Default, Debug)]
+    pub struct Counts {
+        pub inputs: BTreeMap<String, u64>,
+        pub outputs: BTreeMap<String, u64>,
+        pub rejected: BTreeMap<String, u64>,
+        /// FNV-1a 64 over every output message (topic, log time, CDR bytes) in order.
+        pub digest: u64,
+    }
+
+    fn fnv(mut h: u64, bytes: &[u8]) -> u64 {
+        for b in bytes {
+            h ^= u64::from(*b);
+            h = h.wrapping_mul(0x0000_0100_0000_01b3);
+        }
+        h
+    }
+
+    struct Out {
+        writer: BagWriter,
+        ids: HashMap<String, TopicId>,
+        counts: Counts,
+    }
+
+    impl Out {
+        fn put<M: RosMessage>(&mut self, topic: &str, t: Time, msg: &M) -> anyhow::Result<()> {
+            let cdr = swan_msgs::try_encode(msg)?;
+            let id = match self.ids.get(topic) {
+                Some(id) => *id,
+                None => {
+                    let id = self.writer.add_topic(TopicSpec::for_message::<M>(
+                        topic,
+                        vec![QosProfile::reliable()],
+                    ))?;
+                    self.ids.insert(topic.to_owned(), id);
+                    id
+                }
+            };
+            self.writer.write_raw(id, t, t, &cdr)?;
+            *self.counts.outputs.entry(topic.to_owned()).or_default() += 1;
+            let mut h = fnv(self.counts.digest, topic.as_bytes());
+            h = fnv(h, &t.nanos.to_le_bytes());
+            self.counts.digest = fnv(h, &cdr);
+            Ok(())
+        }
+
+        fn input(&mut self, m: &Message) -> anyhow::Result<()> {
+            let id = match self.ids.get(m.topic()) {
+                Some(id) => *id,
+                None => {
+                    let c = &m.connection;
+                    let id = self.writer.add_topic(TopicSpec {
+                        name: c.topic.clone(),
+                        type_name: c.type_name.clone(),
+                        definition: c.definition.clone(),
+                        qos: c.qos(),
+                        type_description_hash: c.type_description_hash.clone(),
+                    })?;
+                    self.ids.insert(c.topic.clone(), id);
+                    id
+                }
+            };
+            self.writer
+                .write_raw(id, m.log_time, m.publish_time, m.data())?;
+            *self.counts.inputs.entry(m.topic().to_owned()).or_default() += 1;
+            Ok(())
+        }
+
+        fn reject(&mut self, topic: &str, why: impl std::fmt::Display) {
+            let n = self.counts.rejected.entry(topic.to_owned()).or_default();
+            *n += 1;
+            if *n <= 5 {
+                log::warn!("{topic}: {why} (left out)");
+            }
+        }
+    }
+
+    /// Odometry history for poses at scan stamps (linear interpolation, held at the ends).
+    #[derive(Default)]
+    struct OdomHistory {
+        samples: VecDeque<(Time, Pose2, DVec2)>,
+    }
+
+    impl OdomHistory {
+        fn push(&mut self, t: Time, pose: Pose2, vel_odom: DVec2) {
+            if self.samples.back().is_some_and(|(b, _, _)| t < *b) {
+                self.samples.clear(); // time went back: bag looped
+            }
+            self.samples.push_back((t, pose, vel_odom));
+            while self.samples.len() > 500 {
+                self.samples.pop_front();
+            }
+        }
+
+        fn at(&self, t: Time) -> Option<Pose2> {
+            let i = self.samples.partition_point(|(s, _, _)| *s <= t);
+            match (
+                i.checked_sub(1).and_then(|j| self.samples.get(j)),
+                self.samples.get(i),
+            ) {
+                (Some(a), Some(b)) => {
+                    let span = b.0.secs_since(a.0);
+                    let f = if span > 0.0 {
+                        t.secs_since(a.0) / span
+                    } else {
+                        0.0
+                    };
+                    let dyaw = swan_common::wrap_angle(b.1.yaw_rad - a.1.yaw_rad);
+                    Some(Pose2::new(
+                        a.1.x_m + f * (b.1.x_m - a.1.x_m),
+                        a.1.y_m + f * (b.1.y_m - a.1.y_m),
+                        swan_common::wrap_angle(a.1.yaw_rad + f * dyaw),
+                    ))
+                }
+                (Some(a), None) => Some(a.1),
+                (None, Some(b)) => Some(b.1),
+                (None, None) => None,
+            }
+        }
+
+        fn robot_state(&self) -> Option<RobotState> {
+            let n = self.samples.len();
+            let last = self.samples.back()?;
+            let acc = match n.checked_sub(2).and_then(|i| self.samples.get(i)) {
+                Some(prev) if last.0.secs_since(prev.0) > 1e-6 => {
+                    (last.2 - prev.2) / last.0.secs_since(prev.0)
+                }
+                _ => DVec2::ZERO,
+            };
+            Some(RobotState {
+                pose: last.1,
+                velocity_mps: last.2,
+                acceleration_mps2: acc,
+            })
+        }
+    }
+
+    fn reason_code(r: Option<ReplanReason>) -> u8 {
+        use swan_msgs::swan_msgs::PlannerStatus as S;
+        match r {
+            Some(ReplanReason::NewWeights) => S::NEW_WEIGHTS,
+            Some(ReplanReason::PredictedCollision) => S::PREDICTED_COLLISION,
+            Some(ReplanReason::Initial | ReplanReason::NewGoal) => S::NEW_GOAL,
+            Some(ReplanReason::TrackingError) => S::TRACKING_ERROR,
+            Some(ReplanReason::PlanExhausted) => S::PLAN_EXHAUSTED,
+            Some(ReplanReason::Periodic) | None => S::PERIODIC,
+        }
+    }
+
+    /// Feeds the bag through the cores, writes inputs and outputs to `out`.
+    pub fn run(bag: &Path, out_dir: &Path, p: &Params) -> anyhow::Result<Counts> {
+        let mut reader =
+            BagReader::open(bag).with_context(|| format!("opening {}", bag.display()))?;
+        print_report(&format!("{}", bag.display()), reader.report());
+        let writer = BagWriter::create(
+            out_dir,
+            WriterOptions {
+                sync_chunks: false,
+                ..WriterOptions::default()
+            },
+        )
+        .with_context(|| format!("creating {}", out_dir.display()))?;
+        let mut out = Out {
+            writer,
+            ids: HashMap::new(),
+            counts: Counts::default(),
+        };
+        let mut leg = swan_leg_tracker::State::new(&p.leg)?;
+        let mut maps = LocalMapsState::new(&p.maps);
+        let mut planner = PlannerState::from_params(&p.planner);
+        let mut tf = swan_common::TfTree::new(10.0, 0.5);
+        let mut mounts: HashMap<String, Pose2> = HashMap::new();
+        let mut odom = OdomHistory::default();
+        let mut pending_goal: Option<(Time, String, Pose2)> = None;
+        let odom_frame = p.leg.odom_frame_id.clone();
+
+        let filter = Filter::all().topics(INPUTS.iter().copied());
+        let mut msgs = reader.messages(&filter);
+        for m in msgs.by_ref() {
+            out.input(&m)?;
+            match m.topic() {
+                "/tf_static" | "/tf" => {
+                    let is_static = m.topic() == "/tf_static";
+                    let msg: swan_msgs::tf2_msgs::TFMessage = match m.decode() {
+                        Ok(x) => x,
+                        Err(e) => {
+                            out.reject(m.topic(), e);
+                            continue;
+                        }
+                    };
+                    for t in &msg.transforms {
+                        match convert::transform_from_msg(t) {
+                            Ok((parent, child, pose)) => {
+                                let stamp = convert::time_from_msg(&t.header.stamp);
+                                if is_static {
+                                    leg.set_lidar_mount(&child, pose);
+                                    mounts.insert(child.clone(), pose);
+                                }
+                                if let Err(e) = tf.insert(&parent, &child, stamp, pose, is_static) {
+                                    out.reject(m.topic(), e);
+                                }
+                            }
+                            Err(e) => out.reject(m.topic(), e),
+                        }
+                    }
+                }
+                "/odom" => {
+                    let msg: swan_msgs::nav_msgs::Odometry = match m.decode() {
+                        Ok(x) => x,
+                        Err(e) => {
+                            out.reject("/odom", e);
+                            continue;
+                        }
+                    };
+                    match convert::odometry_from_msg(&msg) {
+                        Ok(r) => {
+                            leg.push_odometry(&p.leg, r.stamp, r.pose);
+                            let (s, c) = r.pose.yaw_rad.sin_cos();
+                            let v = DVec2::new(
+                                c * r.velocity_mps.x - s * r.velocity_mps.y,
+                                s * r.velocity_mps.x + c * r.velocity_mps.y,
+                            );
+                            odom.push(r.stamp, r.pose, v);
+                        }
+                        Err(e) => out.reject("/odom", e),
+                    }
+                }
+                "/goal_pose" => match m
+                    .decode::<swan_msgs::geometry_msgs::PoseStamped>()
+                    .map_err(anyhow::Error::from)
+                    .and_then(|g| Ok(convert::pose_stamped_from_msg(&g)?))
+                {
+                    Ok(g) => pending_goal = Some(g),
+                    Err(e) => out.reject("/goal_pose", e),
+                },
+                topic @ ("/scan_front" | "/scan_rear") => {
+                    let scan = match m
+                        .decode::<swan_msgs::sensor_msgs::LaserScan>()
+                        .map_err(anyhow::Error::from)
+                        .and_then(|s| Ok(convert::scan_from_msg(&s)?))
+                    {
+                        Ok(s) => s,
+                        Err(e) => {
+                            out.reject(topic, e);
+                            continue;
+                        }
+                    };
+                    let stamp = scan.stamp;
+                    let t = m.log_time;
+                    let tracked =
+                        swan_leg_tracker::update(&p.leg, &mut leg, std::slice::from_ref(&scan));
+                    let people = tracked.people;
+                    out.put(
+                        "/people",
+                        t,
+                        &convert::people_to_msg(tracked.stamp, &odom_frame, &people),
+                    )?;
+                    let (Some(mount), Some(pose)) =
+                        (mounts.get(&scan.frame_id).copied(), odom.at(stamp))
+                    else {
+                        out.reject(
+                            topic,
+                            format!("no mount for {} or no odometry yet", scan.frame_id),
+                        );
+                        continue;
+                    };
+                    let prev = planner.trajectory().cloned();
+                    let maps_out = match swan_local_maps::update(
+                        &p.maps,
+                        &mut maps,
+                        &LocalMapsInput {
+                            stamp,
+                            robot_pose: pose,
+                            scans: &[ScanInput {
+                                scan: &scan,
+                                mount_in_base: mount,
+                                robot_pose: pose,
+                            }],
+                            people: &people,
+                            previous_trajectory: prev.as_ref(),
+                        },
+                    ) {
+                        Ok(o) => o,
+                        Err(e) => {
+                            out.reject(topic, e);
+                            continue;
+                        }
+                    };
+                    out.put(
+                        "/local_costmap",
+                        t,
+                        &convert::grid_to_msg(stamp, maps_out.costmap),
+                    )?;
+                    out.put(
+                        "/weight_policy/static_map",
+                        t,
+                        &convert::grid_to_msg(stamp, &maps_out.observation.static_map),
+                    )?;
+                    out.put(
+                        "/weight_policy/people_map",
+                        t,
+                        &convert::grid_to_msg(stamp, &maps_out.observation.people_map),
+                    )?;
+                    // The planner cycles with the front lidar (10 Hz in the simulator).
+                    if topic != "/scan_front" {
+                        continue;
+                    }
+                    let goal = match &pending_goal {
+                        Some((_, frame, gpose)) => {
+                            let in_odom = if *frame == odom_frame {
+                                Ok(*gpose)
+                            } else {
+                                tf.lookup(&odom_frame, frame, stamp)
+                                    .map(|tr| tr.compose(gpose))
+                            };
+                            match in_odom {
+                                Ok(g) => {
+                                    pending_goal = None;
+                                    Some(Goal::stop_at(g.position()))
+                                }
+                                Err(_) => None, // map->odom not known yet: retried next cycle
+                            }
+                        }
+                        None => None,
+                    };
+                    let Some(robot) = odom.robot_state() else {
+                        continue;
+                    };
+                    let planned = Planner::update(
+                        &p.planner,
+                        &mut planner,
+                        PlannerInput {
+                            now: stamp,
+                            robot,
+                            goal,
+                            people: &people,
+                            people_stamp: tracked.stamp,
+                            field: maps_out.distance_field,
+                            costmap: Some(maps_out.costmap),
+                            weights: None,
+                        },
+                    );
+                    let s = &planned.status;
+                    if matches!(s.source, PlanSource::Optimised | PlanSource::Braking)
+                        && let Some(traj) = &planned.trajectory
+                    {
+                        out.put(
+                            "/st_planner/trajectory",
+                            t,
+                            &convert::trajectory_to_msg(stamp, &odom_frame, traj),
+                        )?;
+                    }
+                    let message = match &s.failure {
+                        Some(f) => format!("{}: {f}", s.source.as_str()),
+                        None => s.source.as_str().to_owned(),
+                    };
+                    out.put(
+                        "/st_planner/status",
+                        t,
+                        &swan_msgs::swan_msgs::PlannerStatus {
+                            header: convert::header(stamp, &odom_frame),
+                            success: s.success,
+                            replan_reason: reason_code(s.replan_reason),
+                            message,
+                            iterations: u32::try_from(s.iterations).unwrap_or(u32::MAX),
+                            // Wall time would make the output depend on the machine.
+                            solve_time_s: 0.0,
+                            j_control: s.terms.jerk,
+                            j_time: s.terms.time_s,
+                            j_feasibility: s.terms.feasibility,
+                            j_yaw_rate: s.terms.yaw_rate,
+                            j_static: s.terms.static_obstacle,
+                            j_dynamic: s.terms.dynamic_obstacle,
+                            total: s.cost,
+                        },
+                    )?;
+                }
+                _ => {}
+            }
+        }
+        print_report("while reading", msgs.report());
+        drop(msgs);
+        out.writer.close()?;
+        Ok(out.counts)
+    }
+}
+
+fn replay(args: &[String]) -> anyhow::Result<()> {
+    let mut bag = None;
+    let mut out = None;
+    let mut params = Vec::new();
+    let mut it = args.iter().peekable();
+    while let Some(a) = it.next() {
+        match a.as_str() {
+            "-o" | "--output" => {
+                out = Some(PathBuf::from(
+                    it.next()
+                        .with_context(|| format!("-o needs a value\n{USAGE}"))?,
+                ))
+            }
+            "--params" => {
+                let v = values(&mut it);
+                if v.is_empty() {
+                    bail!("--params needs a file\n{USAGE}");
+                }
+                params.extend(v.into_iter().map(PathBuf::from));
+            }
+            s if s.starts_with('-') => bail!("unknown option `{s}` for replay\n{USAGE}"),
+            _ if bag.is_none() => bag = Some(PathBuf::from(a)),
+            _ => bail!("one bag only, got `{a}` too\n{USAGE}"),
+        }
+    }
+    let bag = bag.with_context(|| format!("replay needs a BAG\n{USAGE}"))?;
+    let out = out.with_context(|| format!("replay needs -o OUT\n{USAGE}"))?;
+    if out.exists() {
+        bail!("{}: already exists; choose another -o", out.display());
+    }
+    let p = replay_core::load_params(&params)?;
+    let wall = Instant::now();
+    let counts = replay_core::run(&bag, &out, &p)?;
+    let elapsed = wall.elapsed().as_secs_f64();
+    let span = BagReader::open(&bag)?.info().duration_s();
+    for (t, n) in &counts.inputs {
+        println!("input  {t} {n}");
+    }
+    for t in replay_core::OUTPUTS {
+        println!(
+            "output {t} {}",
+            counts.outputs.get(*t).copied().unwrap_or(0)
+        );
+    }
+    for (t, n) in &counts.rejected {
+        println!("rejected {t} {n}");
+    }
+    println!("digest {:016x}", counts.digest);
+    eprintln!(
+        "replayed {span:.1} s of bag in {elapsed:.2} s ({:.0}x real time) to {}",
+        span / elapsed.max(1e-9),
+        out.display()
+    );
+    Ok(())
+}
+
+fn info(args: &[String]) -> anyhow::Result<()> {
+    let [bag] = args else {
+        bail!("info takes one BAG\n{USAGE}");
+    };
+    let reader = BagReader::open(bag).with_context(|| format!("opening {bag}"))?;
+    let info = reader.info();
+    println!("{info}");
+    Ok(())
+}
+
+fn main() -> anyhow::Result<()> {
+    let (ctx, _p) = swan_ros::init::<BagParams>("swan_bag")?;
+    let args = ctx.program_args().to_vec();
+    let Some((cmd, rest)) = args.split_first() else {
+        bail!("{USAGE}");
+    };
+    match cmd.as_str() {
+        "record" => record(ctx, rest),
+        "play" => play(ctx, rest),
+        "info" => info(rest),
+        "replay" => replay(rest),
+        "-h" | "--help" | "help" => {
+            println!("{USAGE}\nknown types: {}", KNOWN.join(", "));
+            Ok(())
+        }
+        other => bail!("unknown command `{other}`\n{USAGE}"),
+    }
+}
