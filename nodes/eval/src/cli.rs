@@ -304,28 +304,64 @@ fn plots(
     lp.record_every_ticks = 5;
     let lp = Arc::new(lp);
     let seed = p.first_seed;
+    let mut jobs = Vec::new();
     for s in &p.scenes {
         let sim = Arc::new(protocol::scene_sim(s, &lp)?);
         for m in &p.methods {
-            let (_, ep) = protocol::run_one(Arc::clone(&sim), Arc::clone(&lp), s, m, seed)
-                .with_context(|| format!("sample run {s} / {} / seed {seed}", m.name))?;
-            let pic = ep.track().picture(
-                ep.sim().world(),
-                &ep.sim().params().robot.footprint,
-                Some(ep.sim_state()),
-                10,
-            );
-            let base = format!("sample_{}_{}", slug(s), slug(&m.name));
-            write(
-                &dir.join(format!("{base}.png")),
-                pic.rasterise(20.0)?.to_png()?,
-            )?;
-            let w = report::weights_plot(&ep.stats().actions, ep.metrics().time_s);
-            write(
-                &dir.join(format!("weights_{}_{}.png", slug(s), slug(&m.name))),
-                w.rasterise(10.0)?.to_png()?,
-            )?;
+            jobs.push((s.clone(), m.clone(), Arc::clone(&sim)));
         }
     }
+    // Spread over the worker threads like the protocol; files are written by each worker.
+    let next = std::sync::atomic::AtomicUsize::new(0);
+    let errors: std::sync::Mutex<Vec<anyhow::Error>> = std::sync::Mutex::new(Vec::new());
+    std::thread::scope(|scope| {
+        for _ in 0..p.threads.max(1).min(jobs.len().max(1)) {
+            scope.spawn(|| {
+                while let Some((s, m, sim)) =
+                    jobs.get(next.fetch_add(1, std::sync::atomic::Ordering::SeqCst))
+                {
+                    if let Err(e) = sample_run(&dir, Arc::clone(sim), Arc::clone(&lp), s, m, seed)
+                        && let Ok(mut errs) = errors.lock()
+                    {
+                        errs.push(e);
+                    }
+                }
+            });
+        }
+    });
+    let errors = errors.into_inner().unwrap_or_else(|e| e.into_inner());
+    if let Some(e) = errors.into_iter().next() {
+        return Err(e);
+    }
+    Ok(())
+}
+
+/// One sample run's pictures: the episode and the weights over time.
+fn sample_run(
+    dir: &Path,
+    sim: Arc<swan_sim::sim::Sim>,
+    lp: Arc<LoopParams>,
+    s: &str,
+    m: &protocol::Method,
+    seed: u64,
+) -> anyhow::Result<()> {
+    let (_, ep) = protocol::run_one(sim, lp, s, m, seed)
+        .with_context(|| format!("sample run {s} / {} / seed {seed}", m.name))?;
+    let pic = ep.track().picture(
+        ep.sim().world(),
+        &ep.sim().params().robot.footprint,
+        Some(ep.sim_state()),
+        10,
+    );
+    let base = format!("{}_{}", slug(s), slug(&m.name));
+    write(
+        &dir.join(format!("sample_{base}.png")),
+        pic.rasterise(20.0)?.to_png()?,
+    )?;
+    let w = report::weights_plot(&ep.stats().actions, ep.metrics().time_s);
+    write(
+        &dir.join(format!("weights_{base}.png")),
+        w.rasterise(10.0)?.to_png()?,
+    )?;
     Ok(())
 }
