@@ -241,7 +241,10 @@ fn against_the_simulator() -> CaseResult {
             if encoded.static_map.data != static_map.data {
                 return Err(format!("cycle {k}: I_s differs from encode_observation's"));
             }
-            let candidates: Vec<&People> = people.range(..=stamp.nanos).rev().take(3).map(|(_, m)| m).collect();
+            // The node draws the newest people it holds when the cycle closes: usually this
+            // stamp's or the one before, later ones if it fell behind. Newest first.
+            let window = (stamp.nanos - 350_000_000)..=(stamp.nanos + 250_000_000);
+            let candidates: Vec<&People> = people.range(window).rev().map(|(_, m)| m).collect();
             let mut matched = None;
             for m in &candidates {
                 let (_, _, ps, _) = convert::people_from_msg(m, 0.3);
