@@ -282,6 +282,7 @@ fn invalid_odometry(stamp: Time) -> Odometry {
 /// Edge counters of what never reached the core.
 #[derive(Default, Debug)]
 struct EdgeCounters {
+    undecodable: u64,
     odom_malformed: u64,
     odom_wrong_frame: u64,
     trajectories_malformed: u64,
@@ -290,6 +291,27 @@ struct EdgeCounters {
     scans_malformed: u64,
     scans_without_transform: u64,
     uncovered_cycles: u64,
+}
+
+/// The next sample of `sub` already received, if any. A sample that cannot be decoded is
+/// counted and logged, and ends this cycle's reading of the topic (the rest waits for the
+/// next cycle, so a broken reader cannot spin the loop).
+fn next_sample<M: swan_msgs::RosMessage>(
+    sub: &swan_ros::Subscription<M>,
+    logs: &mut RateLimitedLog,
+    undecodable: &mut u64,
+) -> Option<M> {
+    match sub.try_recv() {
+        Ok(r) => r.map(|r| r.msg),
+        Err(e) => {
+            *undecodable += 1;
+            let n = *undecodable;
+            logs.warn("undecodable", || {
+                format!("dropped a sample: {e}; {n} so far")
+            });
+            None
+        }
+    }
 }
 
 fn main() -> anyhow::Result<()> {
@@ -348,8 +370,8 @@ fn main() -> anyhow::Result<()> {
             // Trajectory: the newest message wins; an empty one is a request to stop.
             let mut trajectory = None;
             let mut stop_requested = false;
-            while let Some(r) = traj_sub.try_recv().ok().flatten() {
-                match convert::trajectory_from_msg(&r.msg) {
+            while let Some(msg) = next_sample(&traj_sub, &mut logs, &mut edge.undecodable) {
+                match convert::trajectory_from_msg(&msg) {
                     Ok((_, frame, _)) if frame != p.odom_frame => {
                         edge.trajectories_wrong_frame += 1;
                         logs.warn("trajectory_frame", || {
@@ -381,8 +403,8 @@ fn main() -> anyhow::Result<()> {
             // Odometry: the newest valid reading; a malformed one brakes this cycle.
             let mut odom = None;
             let mut odom_bad = None;
-            while let Some(r) = odom_sub.try_recv().ok().flatten() {
-                match convert::odometry_from_msg(&r.msg) {
+            while let Some(msg) = next_sample(&odom_sub, &mut logs, &mut edge.undecodable) {
+                match convert::odometry_from_msg(&msg) {
                     Ok(o) if o.frame_id != p.odom_frame || o.child_frame_id != p.base_frame => {
                         edge.odom_wrong_frame += 1;
                         logs.warn("odom_frame", || format!(
@@ -402,7 +424,7 @@ fn main() -> anyhow::Result<()> {
                     Err(e) => {
                         edge.odom_malformed += 1;
                         logs.warn("odom_malformed", || format!("rejected odometry: {e}; {} so far", edge.odom_malformed));
-                        odom_bad = Some(convert::time_from_msg(&r.msg.header.stamp));
+                        odom_bad = Some(convert::time_from_msg(&msg.header.stamp));
                     }
                 }
             }
@@ -415,8 +437,8 @@ fn main() -> anyhow::Result<()> {
             // Scans into base_link points.
             let mut scans_new = false;
             for (k, sub) in scan_subs.iter().enumerate() {
-                while let Some(r) = sub.try_recv().ok().flatten() {
-                    let scan = match convert::scan_from_msg(&r.msg) {
+                while let Some(msg) = next_sample(sub, &mut logs, &mut edge.undecodable) {
+                    let scan = match convert::scan_from_msg(&msg) {
                         Ok(s) => s,
                         Err(e) => {
                             edge.scans_malformed += 1;
