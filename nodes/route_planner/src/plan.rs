@@ -33,7 +33,7 @@ impl Default for PlanParams {
     fn default() -> Self {
         Self {
             robot_radius_m: 0.45,
-            clearance_m: 0.6,
+            clearance_m: 1.0,
             clearance_cost: 4.0,
             occupied_threshold: 65,
             unknown_is_free: false,
@@ -318,26 +318,33 @@ impl CostGrid {
         None
     }
 
-    /// Greedy line-of-sight shortcuts: from each kept point, the farthest later point reachable
-    /// in a straight line through traversable cells none costlier than the worst cell of the
-    /// stretch it replaces (so shortcuts do not hug walls the A* path kept away from).
+    /// Greedy line-of-sight shortcuts: from each kept point, the farthest later point whose
+    /// straight segment costs (the cost field integrated along it) no more than the stretch of
+    /// the A* path it replaces. The A* path is optimal for that cost, so a shortcut only removes
+    /// the grid's zig-zag: it never cuts a corner closer to a wall than the search went (a
+    /// doorway is still crossed through its middle, not diagonally past its jamb).
     fn shorten(&self, pts: &[DVec2]) -> Vec<DVec2> {
         if pts.len() <= 2 {
             return pts.to_vec();
         }
-        let cell_cost = |p: DVec2| {
-            self.grid
-                .cell_of(p)
-                .map_or(f32::INFINITY, |(x, y)| self.cost_at(x, y))
-        };
+        // Cumulative cost along the path.
+        let mut cum = vec![0.0f64; pts.len()];
+        for k in 1..pts.len() {
+            cum[k] = cum[k - 1]
+                + self
+                    .segment_cost(pts[k - 1], pts[k])
+                    .unwrap_or(f64::INFINITY);
+        }
         let mut out = vec![pts[0]];
         let mut i = 0;
         while i < pts.len() - 1 {
             let mut best = i + 1;
-            let mut worst = cell_cost(pts[i]).max(cell_cost(pts[i + 1]));
             for j in (i + 2)..pts.len() {
-                worst = worst.max(cell_cost(pts[j]));
-                if self.segment_ok(pts[i], pts[j], worst) {
+                let along = cum[j] - cum[i];
+                if self
+                    .segment_cost(pts[i], pts[j])
+                    .is_some_and(|c| c <= along * (1.0 + 1e-6) + 1e-9)
+                {
                     best = j;
                 }
             }
@@ -347,15 +354,24 @@ impl CostGrid {
         out
     }
 
-    fn segment_ok(&self, a: DVec2, b: DVec2, max_cost: f32) -> bool {
+    /// The cost field integrated along the segment (metres times cost), `None` if it crosses a
+    /// blocked cell or leaves the map.
+    fn segment_cost(&self, a: DVec2, b: DVec2) -> Option<f64> {
         let len = (b - a).length();
         let steps = (len / (0.25 * self.grid.resolution_m)).ceil().max(1.0) as usize;
-        (0..=steps).all(|k| {
+        let ds = len / steps as f64;
+        let mut total = 0.0;
+        for k in 0..=steps {
             let p = a.lerp(b, k as f64 / steps as f64);
-            self.grid
-                .cell_of(p)
-                .is_some_and(|(x, y)| self.cost_at(x, y) <= max_cost + 1e-4)
-        })
+            let (x, y) = self.grid.cell_of(p)?;
+            let c = self.cost_at(x, y);
+            if !c.is_finite() {
+                return None;
+            }
+            let w = if k == 0 || k == steps { 0.5 } else { 1.0 };
+            total += w * ds * f64::from(c);
+        }
+        Some(total)
     }
 }
 

@@ -1,0 +1,1070 @@
+//! `swan-sim` (`swan sim`): the whole stack against the headless simulator, each node its own
+//! process over DDS, supervised.
+//!
+//! ```text
+//! swan sim [--scene NAME|FILE] [--runs N] [--real-time-factor R] [--seed S] [--out DIR]
+//!          [--isolated] [--nodes a,b,...] [--no-bag] [--params-dir DIR] [--timeout-s S]
+//! swan sim --write-map SCENE DIR [--resolution-m R]
+//! ```
+//!
+//! Starts `headless_sim` and every stack node (`leg_tracker`, `local_maps`, `route_planner`,
+//! `st_planner`, `traj_tracker`) with `params/<node>.yaml` then `params/stack_sim.yaml`
+//! (`use_sim_time`, the simulator's settings), plus `swan-bag record` for a bag of the run. A
+//! node that exits before the runs are done fails the run, with its last stderr lines; Ctrl-C
+//! (or SIGTERM) stops everything. It follows `/sim/events`, `/tf`, `/sim/people` and
+//! `/goal_pose` to show progress and, at the end, prints the episode metrics (the END events)
+//! and writes into the out dir `metrics.csv`, a picture of each run (`run_K.png`: scene,
+//! crowd tracks, robot path, footprint at collisions), the bag and each node's log.
+//! `--isolated` runs it all in a fresh network namespace (loopback only), like
+//! `tools/netns-run.sh`. `--write-map` rasterises a scene into a map_server prior map.
+//!
+//! Exit status: 0 when every run ended, 1 when a node failed or the runs did not finish, 2 on
+//! bad arguments, 130 when interrupted.
+
+use anyhow::{Context as _, bail};
+use std::collections::{BTreeMap, HashMap, VecDeque};
+use std::io::{BufRead as _, BufReader, IsTerminal as _, Write as _};
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, ExitCode, Stdio};
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+
+use swan_common::grid::occupancy::{FREE, OCCUPIED, UNKNOWN};
+use swan_common::{DVec2, Footprint, GridMap, Pose2, Time};
+use swan_msgs::geometry_msgs::PoseStamped;
+use swan_msgs::people_msgs::People;
+use swan_msgs::swan_msgs::EpisodeEvent;
+use swan_msgs::tf2_msgs::TFMessage;
+use swan_ros::{Node, Qos, convert};
+use swan_route_planner::map::{to_map_server, write_pgm};
+use swan_sim::render::EpisodeTrack;
+use swan_sim::world::World;
+
+const USAGE: &str = "usage:
+  swan sim [--scene NAME|FILE] [--runs N] [--real-time-factor R] [--seed S] [--out DIR]
+           [--isolated] [--nodes a,b,...] [--no-bag] [--params-dir DIR] [--timeout-s S]
+  swan sim --write-map SCENE DIR [--resolution-m R]
+
+  --scene             a built-in scene (training, test1_obstacles, test2_crowd, test3_indoor)
+                      or a scene file (default test3_indoor)
+  --runs              episodes to run (default 1)
+  --real-time-factor  simulated seconds per wall second (default 3)
+  --seed              seed of the first episode; episode k uses seed + k (default 0)
+  --out               output folder (default runs/<scene>-<unix time>)
+  --isolated          run everything in a fresh network namespace (root; loopback only)
+  --nodes             the stack nodes to start (default: all of them; `none` for the
+                      simulator alone)
+  --no-bag            do not record a bag
+  --params-dir        where <node>.yaml, stack_sim.yaml and maps/ are (default ./params,
+                      else the repository's params/ beside the binaries)
+  --timeout-s         wall-clock limit for the whole run (default from runs and speed)";
+
+/// The stack nodes, in start order.
+const STACK: &[&str] = &[
+    "route_planner",
+    "leg_tracker",
+    "local_maps",
+    "st_planner",
+    "traj_tracker",
+];
+/// Lines of stderr kept per process for the failure report: the first and the last ones.
+const HEAD_LINES: usize = 6;
+const TAIL_LINES: usize = 20;
+/// The simulator's episode time limit when its params do not say (s of sim time).
+const DEFAULT_TIME_LIMIT_S: f64 = 60.0;
+
+#[derive(Debug, Clone)]
+struct Options {
+    scene: String,
+    runs: u32,
+    real_time_factor: f64,
+    seed: u64,
+    out: Option<PathBuf>,
+    isolated: bool,
+    nodes: Vec<String>,
+    bag: bool,
+    params_dir: Option<PathBuf>,
+    timeout_s: Option<f64>,
+}
+
+enum Mode {
+    Run(Options),
+    WriteMap {
+        scene: String,
+        dir: PathBuf,
+        resolution_m: f64,
+    },
+    Help,
+}
+
+fn parse_args(args: &[String]) -> anyhow::Result<Mode> {
+    let mut o = Options {
+        scene: "test3_indoor".into(),
+        runs: 1,
+        real_time_factor: 3.0,
+        seed: 0,
+        out: None,
+        isolated: false,
+        nodes: STACK.iter().map(|s| s.to_string()).collect(),
+        bag: true,
+        params_dir: None,
+        timeout_s: None,
+    };
+    let mut write_map: Option<(String, PathBuf)> = None;
+    let mut resolution_m = 0.05;
+    let mut it = args.iter();
+    while let Some(a) = it.next() {
+        let mut value = |name: &str| {
+            it.next()
+                .cloned()
+                .with_context(|| format!("{name} needs a value"))
+        };
+        match a.as_str() {
+            "-h" | "--help" => return Ok(Mode::Help),
+            "--scene" => o.scene = value("--scene")?,
+            "--runs" => {
+                let v = value("--runs")?;
+                o.runs = v
+                    .parse()
+                    .ok()
+                    .filter(|n| *n >= 1)
+                    .with_context(|| format!("--runs `{v}`: a whole number >= 1"))?;
+            }
+            "--real-time-factor" => {
+                let v = value("--real-time-factor")?;
+                o.real_time_factor = v
+                    .parse()
+                    .ok()
+                    .filter(|r: &f64| r.is_finite() && (0.01..=100.0).contains(r))
+                    .with_context(|| {
+                        format!("--real-time-factor `{v}`: a number in [0.01, 100]")
+                    })?;
+            }
+            "--seed" => {
+                let v = value("--seed")?;
+                o.seed = v
+                    .parse()
+                    .ok()
+                    .filter(|s| *s <= i64::MAX as u64)
+                    .with_context(|| format!("--seed `{v}`: a whole number >= 0"))?;
+            }
+            "--out" => o.out = Some(value("--out")?.into()),
+            "--isolated" => o.isolated = true,
+            "--no-bag" => o.bag = false,
+            "--nodes" => {
+                let v = value("--nodes")?;
+                o.nodes = if v == "none" {
+                    Vec::new()
+                } else {
+                    v.split(',')
+                        .map(str::trim)
+                        .filter(|s| !s.is_empty())
+                        .map(String::from)
+                        .collect()
+                };
+                if let Some(bad) = o.nodes.iter().find(|n| !STACK.contains(&n.as_str())) {
+                    bail!(
+                        "--nodes: `{bad}` is not a stack node ({})",
+                        STACK.join(", ")
+                    );
+                }
+            }
+            "--params-dir" => o.params_dir = Some(value("--params-dir")?.into()),
+            "--timeout-s" => {
+                let v = value("--timeout-s")?;
+                o.timeout_s = Some(
+                    v.parse()
+                        .ok()
+                        .filter(|t: &f64| t.is_finite() && *t > 0.0)
+                        .with_context(|| format!("--timeout-s `{v}`: a number > 0"))?,
+                );
+            }
+            "--write-map" => {
+                let scene = value("--write-map")?;
+                let dir = value("--write-map")?;
+                write_map = Some((scene, dir.into()));
+            }
+            "--resolution-m" => {
+                let v = value("--resolution-m")?;
+                resolution_m = v
+                    .parse()
+                    .ok()
+                    .filter(|r: &f64| r.is_finite() && *r >= 0.01 && *r <= 1.0)
+                    .with_context(|| format!("--resolution-m `{v}`: a number in [0.01, 1]"))?;
+            }
+            other => bail!("unknown argument `{other}`"),
+        }
+    }
+    Ok(match write_map {
+        Some((scene, dir)) => Mode::WriteMap {
+            scene,
+            dir,
+            resolution_m,
+        },
+        None => Mode::Run(o),
+    })
+}
+
+fn main() -> ExitCode {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let mode = match parse_args(&args) {
+        Ok(m) => m,
+        Err(e) => {
+            eprintln!("swan sim: {e:#}\n\n{USAGE}");
+            return ExitCode::from(2);
+        }
+    };
+    let result = match mode {
+        Mode::Help => {
+            println!("{USAGE}");
+            return ExitCode::SUCCESS;
+        }
+        Mode::WriteMap {
+            scene,
+            dir,
+            resolution_m,
+        } => write_map(&scene, &dir, resolution_m).map(|()| ExitCode::SUCCESS),
+        Mode::Run(o) if o.isolated && std::env::var_os("SWAN_SIM_ISOLATED").is_none() => {
+            isolate(&args)
+        }
+        Mode::Run(o) => run(o),
+    };
+    match result {
+        Ok(code) => code,
+        Err(e) => {
+            eprintln!("swan sim: {e:#}");
+            ExitCode::from(1)
+        }
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Scenes and prior maps
+
+/// The scene: a file if the path exists, else a built-in scene by name.
+fn load_world(scene: &str) -> anyhow::Result<World> {
+    let path = Path::new(scene);
+    if path.is_file() {
+        return World::load(path).with_context(|| format!("cannot load scene file {scene}"));
+    }
+    let stem = path.file_stem().and_then(|s| s.to_str()).unwrap_or(scene);
+    match swan_sim::scenes::builtin(stem) {
+        Some(w) => w.with_context(|| format!("built-in scene {stem}")),
+        None => bail!(
+            "scene `{scene}` is neither a file nor a built-in scene (built-in: {})",
+            swan_sim::scenes::ALL
+                .iter()
+                .map(|(f, _)| f.trim_end_matches(".yaml"))
+                .collect::<Vec<_>>()
+                .join(", ")
+        ),
+    }
+}
+
+/// A scene as a mapping run would leave it: static edges and obstacle interiors occupied, the
+/// rest of the scene's bounds free, a 1 m margin beyond them unknown.
+fn rasterise(world: &World, resolution_m: f64) -> GridMap<i8> {
+    let margin_m = 1.0;
+    let origin = world.bounds_min - margin_m;
+    let size = world.bounds_max - world.bounds_min + 2.0 * margin_m;
+    let (w, h) = (
+        (size.x / resolution_m).ceil() as usize,
+        (size.y / resolution_m).ceil() as usize,
+    );
+    let mut grid = GridMap::new("map", origin, resolution_m, w, h, UNKNOWN);
+    // An edge passing within half a cell diagonal of the centre occupies the cell.
+    let hit = resolution_m * std::f64::consts::FRAC_1_SQRT_2;
+    for iy in 0..h {
+        for ix in 0..w {
+            let c = grid.cell_centre(ix, iy);
+            let inside = c.cmpge(world.bounds_min).all() && c.cmple(world.bounds_max).all();
+            let lo = c - hit;
+            let hi = c + hit;
+            let near_edge = world.segments_near(lo, hi).any(|s| s.distance(c) <= hit);
+            let value = if near_edge || world.obstacle_containing(c).is_some() {
+                OCCUPIED
+            } else if inside {
+                FREE
+            } else {
+                UNKNOWN
+            };
+            let i = grid.index(ix, iy);
+            grid.data[i] = value;
+        }
+    }
+    grid
+}
+
+/// Writes `DIR/<name>.yaml` and `.pgm`; returns the YAML's path.
+fn write_map_files(
+    world: &World,
+    name: &str,
+    dir: &Path,
+    resolution_m: f64,
+) -> anyhow::Result<PathBuf> {
+    let grid = rasterise(world, resolution_m);
+    std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    let (image, yaml) = to_map_server(&grid, &format!("{name}.pgm"));
+    let header = format!(
+        "# Prior map of the simulator scene `{name}` ({} x {} cells at {resolution_m} m), made by\n# swan sim --write-map {name} DIR --resolution-m {resolution_m}\n",
+        grid.width, grid.height
+    );
+    let pgm = dir.join(format!("{name}.pgm"));
+    std::fs::write(&pgm, write_pgm(&image))
+        .with_context(|| format!("cannot write {}", pgm.display()))?;
+    let yaml_path = dir.join(format!("{name}.yaml"));
+    std::fs::write(&yaml_path, header + &yaml)
+        .with_context(|| format!("cannot write {}", yaml_path.display()))?;
+    Ok(yaml_path)
+}
+
+fn write_map(scene: &str, dir: &Path, resolution_m: f64) -> anyhow::Result<()> {
+    let world = load_world(scene)?;
+    let name = scene_name(scene);
+    let path = write_map_files(&world, &name, dir, resolution_m)?;
+    println!("wrote {} (and .pgm)", path.display());
+    Ok(())
+}
+
+fn scene_name(scene: &str) -> String {
+    Path::new(scene)
+        .file_stem()
+        .and_then(|s| s.to_str())
+        .unwrap_or(scene)
+        .to_string()
+}
+
+// ---------------------------------------------------------------------------------------------
+// Isolation
+
+/// Re-runs this command inside a fresh network and PID namespace with loopback up.
+fn isolate(args: &[String]) -> anyhow::Result<ExitCode> {
+    let exe = std::env::current_exe().context("cannot find this program's path")?;
+    let domain = std::env::var("ROS_DOMAIN_ID").unwrap_or_else(|_| {
+        let nanos = std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .map(|d| d.subsec_nanos())
+            .unwrap_or(0);
+        (1 + nanos % 200).to_string()
+    });
+    let status = Command::new("unshare")
+        .args(["--net", "--pid", "--fork", "--kill-child", "--", "bash", "-c"])
+        .arg(r#"ip link set lo up || { echo "swan sim: cannot bring up loopback in the namespace" >&2; exit 125; }; exec "$@""#)
+        .arg("swan-sim")
+        .arg(&exe)
+        .args(args)
+        .env("SWAN_SIM_ISOLATED", "1")
+        .env("ROS_DOMAIN_ID", &domain)
+        .env("SWAN_DDS_INTERFACES", "lo")
+        .status()
+        .context("cannot run `unshare` for --isolated (util-linux; needs root)")?;
+    Ok(match status.code() {
+        Some(0) => ExitCode::SUCCESS,
+        Some(125) | None => {
+            eprintln!("swan sim: --isolated needs network namespaces (root and `unshare`, `ip`)");
+            ExitCode::from(1)
+        }
+        Some(c) => ExitCode::from(u8::try_from(c).unwrap_or(1)),
+    })
+}
+
+// ---------------------------------------------------------------------------------------------
+// Processes
+
+/// A supervised child: its log file gets stdout and stderr; the last stderr lines are kept.
+struct Supervised {
+    name: String,
+    child: Child,
+    tail: Arc<Mutex<VecDeque<String>>>,
+    log: PathBuf,
+    readers: Vec<std::thread::JoinHandle<()>>,
+}
+
+impl Supervised {
+    fn spawn(name: &str, program: &Path, args: &[String], logs: &Path) -> anyhow::Result<Self> {
+        let log = logs.join(format!("{name}.log"));
+        let file = std::fs::File::create(&log)
+            .with_context(|| format!("cannot create {}", log.display()))?;
+        let file = Arc::new(Mutex::new(file));
+        let mut child = Command::new(program)
+            .args(args)
+            .stdin(Stdio::null())
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .with_context(|| format!("cannot start {name} ({})", program.display()))?;
+        let tail = Arc::new(Mutex::new(VecDeque::new()));
+        let mut readers = Vec::new();
+        let pipes: [(Option<Box<dyn std::io::Read + Send>>, bool); 2] = [
+            (child.stdout.take().map(|p| Box::new(p) as _), false),
+            (child.stderr.take().map(|p| Box::new(p) as _), true),
+        ];
+        for (pipe, keep) in pipes {
+            let Some(pipe) = pipe else { continue };
+            let (file, tail) = (file.clone(), tail.clone());
+            readers.push(std::thread::spawn(move || {
+                for line in BufReader::new(pipe).lines() {
+                    let Ok(line) = line else { break };
+                    if let Ok(mut f) = file.lock() {
+                        let _ = writeln!(f, "{line}");
+                    }
+                    if keep && let Ok(mut t) = tail.lock() {
+                        // The first lines (the error of a node that fails at start-up) and the
+                        // last ones (what it did before it died), with a gap marker between.
+                        if t.len() == HEAD_LINES + TAIL_LINES {
+                            t.remove(HEAD_LINES);
+                            if t.get(HEAD_LINES).is_none_or(|l| l != "...") {
+                                t[HEAD_LINES] = "...".into();
+                            }
+                        }
+                        t.push_back(line);
+                    }
+                }
+            }));
+        }
+        Ok(Self {
+            name: name.to_string(),
+            child,
+            tail,
+            log,
+            readers,
+        })
+    }
+
+    /// The last stderr lines; after the process exited, all of them (the readers are joined).
+    fn tail(&mut self) -> String {
+        if matches!(self.child.try_wait(), Ok(Some(_))) {
+            for r in self.readers.drain(..) {
+                let _ = r.join();
+            }
+        }
+        self.tail
+            .lock()
+            .map(|t| t.iter().map(|l| format!("    | {l}\n")).collect())
+            .unwrap_or_default()
+    }
+
+    /// SIGINT (the nodes' clean shutdown), then SIGKILL after `grace`.
+    fn stop(&mut self, grace: Duration) {
+        if matches!(self.child.try_wait(), Ok(Some(_))) {
+            return;
+        }
+        let _ = Command::new("kill")
+            .args(["-INT", &self.child.id().to_string()])
+            .status();
+        let deadline = Instant::now() + grace;
+        while Instant::now() < deadline {
+            if matches!(self.child.try_wait(), Ok(Some(_))) {
+                return;
+            }
+            std::thread::sleep(Duration::from_millis(50));
+        }
+        log::warn!("{} did not stop within {:?}: killing it", self.name, grace);
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
+/// Where `name` is: beside this binary.
+fn binary(name: &str) -> Option<PathBuf> {
+    let exe = std::env::current_exe().ok()?;
+    let p = exe.parent()?.join(name);
+    p.is_file().then_some(p)
+}
+
+fn find_params_dir(given: Option<&Path>) -> anyhow::Result<PathBuf> {
+    if let Some(d) = given {
+        if d.join("stack_sim.yaml").is_file() {
+            return Ok(d.to_owned());
+        }
+        bail!("--params-dir {}: no stack_sim.yaml there", d.display());
+    }
+    let mut candidates = vec![PathBuf::from("params")];
+    if let Ok(exe) = std::env::current_exe() {
+        // target/<profile>/swan-sim -> the repository's params/.
+        for up in exe.ancestors().skip(1).take(4) {
+            candidates.push(up.join("params"));
+        }
+    }
+    candidates
+        .into_iter()
+        .find(|d| d.join("stack_sim.yaml").is_file())
+        .context(
+            "no params folder with stack_sim.yaml (run from the repository, or give --params-dir)",
+        )
+}
+
+/// The robot's footprint from the simulator's params file, else the simulator's default.
+fn sim_footprint_and_limit(params_dir: &Path) -> (Footprint, f64) {
+    let default = swan_sim::sim::SimParams::default();
+    let mut fp = default.robot.footprint;
+    let mut limit = default.episode.time_limit_s;
+    for file in ["headless_sim.yaml", "stack_sim.yaml"] {
+        let Ok(text) = std::fs::read_to_string(params_dir.join(file)) else {
+            continue;
+        };
+        let Ok(doc) = serde_yaml_ng::from_str::<serde_yaml_ng::Value>(&text) else {
+            continue;
+        };
+        let sim = &doc["headless_sim"]["ros__parameters"]["sim"];
+        let f = &sim["robot"]["footprint"];
+        if let (Some(front), Some(rear), Some(width)) = (
+            f["front_m"].as_f64(),
+            f["rear_m"].as_f64(),
+            f["width_m"].as_f64(),
+        ) {
+            fp = Footprint {
+                front_m: front,
+                rear_m: rear,
+                width_m: width,
+            };
+        }
+        if let Some(t) = sim["episode"]["time_limit_s"].as_f64() {
+            limit = t;
+        }
+    }
+    if !(limit.is_finite() && limit > 0.0) {
+        limit = DEFAULT_TIME_LIMIT_S;
+    }
+    (fp, limit)
+}
+
+// ---------------------------------------------------------------------------------------------
+// The run
+
+/// One episode as seen over DDS.
+#[derive(Default)]
+struct EpisodeRecord {
+    track: EpisodeTrack,
+    /// Person id -> index in `track.people`.
+    person_index: HashMap<u64, usize>,
+    collision_poses: Vec<Pose2>,
+    last_robot_sample: Option<Time>,
+    start: Option<Time>,
+    metrics: Option<BTreeMap<String, String>>,
+}
+
+#[derive(Default)]
+struct Observer {
+    map_to_odom: Pose2,
+    odom_to_base: Option<Pose2>,
+    robot: Option<(Time, Pose2)>,
+    goal: Option<DVec2>,
+    episodes: BTreeMap<u32, EpisodeRecord>,
+    current: Option<u32>,
+    ended: u32,
+}
+
+impl Observer {
+    fn on_tf(&mut self, msg: &TFMessage) {
+        let mut stamp = None;
+        for t in &msg.transforms {
+            let Ok((parent, child, pose)) = convert::transform_from_msg(t) else {
+                continue;
+            };
+            match (
+                parent.trim_start_matches('/'),
+                child.trim_start_matches('/'),
+            ) {
+                ("map", "odom") => self.map_to_odom = pose,
+                ("odom", "base_link") => {
+                    self.odom_to_base = Some(pose);
+                    stamp = Some(convert::time_from_msg(&t.header.stamp));
+                }
+                _ => {}
+            }
+        }
+        let (Some(stamp), Some(base)) = (stamp, self.odom_to_base) else {
+            return;
+        };
+        let pose = self.map_to_odom.compose(&base);
+        self.robot = Some((stamp, pose));
+        if let Some(ep) = self.current.and_then(|k| self.episodes.get_mut(&k))
+            && ep.metrics.is_none()
+            && ep
+                .last_robot_sample
+                .is_none_or(|t| stamp.secs_since(t) >= 0.1)
+        {
+            ep.track.robot.push(pose);
+            ep.last_robot_sample = Some(stamp);
+        }
+    }
+
+    fn on_people(&mut self, msg: &People) {
+        let (_, frame, people, _) = convert::people_from_msg(msg, 0.25);
+        let to_map = if frame.trim_start_matches('/') == "map" {
+            Pose2::IDENTITY
+        } else {
+            self.map_to_odom
+        };
+        let Some(ep) = self.current.and_then(|k| self.episodes.get_mut(&k)) else {
+            return;
+        };
+        if ep.metrics.is_some() {
+            return;
+        }
+        for p in people {
+            let at = to_map.transform_point(p.position_m);
+            // A person who jumped (respawned at a route's end) starts a new track line.
+            let jumped = ep
+                .person_index
+                .get(&p.id)
+                .and_then(|&i| ep.track.people.get(i))
+                .and_then(|t| t.last())
+                .is_some_and(|last| (*last - at).length() > 1.0);
+            if jumped || !ep.person_index.contains_key(&p.id) {
+                ep.person_index.insert(p.id, ep.track.people.len());
+                ep.track.people.push(Vec::new());
+            }
+            if let Some(t) = ep
+                .person_index
+                .get(&p.id)
+                .and_then(|&i| ep.track.people.get_mut(i))
+            {
+                t.push(at);
+            }
+        }
+    }
+
+    fn on_event(&mut self, e: &EpisodeEvent) {
+        let stamp = convert::time_from_msg(&e.header.stamp);
+        let ep = self.episodes.entry(e.episode).or_default();
+        match e.kind {
+            EpisodeEvent::START => {
+                ep.start = Some(stamp);
+                ep.track.goal = parse_goal(&e.detail);
+                self.current = Some(e.episode);
+            }
+            EpisodeEvent::COLLISION => {
+                if let Some((_, pose)) = self.robot {
+                    ep.track.contacts.push((pose.position(), true));
+                    ep.collision_poses.push(pose);
+                }
+            }
+            EpisodeEvent::END => {
+                if ep.metrics.is_none() {
+                    self.ended += 1;
+                }
+                ep.metrics = Some(parse_metrics(&e.detail));
+            }
+            _ => {}
+        }
+    }
+}
+
+/// `... goal (x, y)` from a START event's detail.
+fn parse_goal(detail: &str) -> Option<DVec2> {
+    let rest = &detail[detail.find("goal (")? + 6..];
+    let inner = &rest[..rest.find(')')?];
+    let mut it = inner.split(',').map(|s| s.trim().parse::<f64>());
+    match (it.next(), it.next()) {
+        (Some(Ok(x)), Some(Ok(y))) => Some(DVec2::new(x, y)),
+        _ => None,
+    }
+}
+
+fn parse_metrics(detail: &str) -> BTreeMap<String, String> {
+    detail
+        .split_whitespace()
+        .filter_map(|kv| kv.split_once('='))
+        .map(|(k, v)| (k.to_string(), v.to_string()))
+        .collect()
+}
+
+const COLUMNS: &[&str] = &[
+    "episode",
+    "seed",
+    "complete",
+    "time_s",
+    "distance_m",
+    "collided",
+    "active_collisions",
+    "min_person_distance_m",
+    "intimate_intrusions",
+    "personal_intrusions",
+];
+
+fn metrics_table(episodes: &BTreeMap<u32, EpisodeRecord>) -> (String, String) {
+    let mut table = String::new();
+    let widths: Vec<usize> = COLUMNS.iter().map(|c| c.len().max(6)).collect();
+    for (c, w) in COLUMNS.iter().zip(&widths) {
+        table.push_str(&format!("{c:>w$} "));
+    }
+    table.push('\n');
+    let mut csv = COLUMNS.join(",") + "\n";
+    let (mut complete, mut n, mut times, mut dists, mut collided, mut active) =
+        (0, 0, Vec::new(), Vec::new(), 0, 0u64);
+    for m in episodes.values().filter_map(|e| e.metrics.as_ref()) {
+        n += 1;
+        let get = |k: &str| m.get(k).map(String::as_str).unwrap_or("-");
+        for (c, w) in COLUMNS.iter().zip(&widths) {
+            table.push_str(&format!("{:>w$} ", get(c)));
+        }
+        table.push('\n');
+        csv.push_str(&COLUMNS.iter().map(|c| get(c)).collect::<Vec<_>>().join(","));
+        csv.push('\n');
+        if get("complete") == "true" {
+            complete += 1;
+            times.extend(get("time_s").parse::<f64>().ok());
+            dists.extend(get("distance_m").parse::<f64>().ok());
+        }
+        if get("collided") == "true" {
+            collided += 1;
+        }
+        active += get("active_collisions").parse::<u64>().unwrap_or(0);
+    }
+    let mean = |v: &[f64]| {
+        if v.is_empty() {
+            "-".to_string()
+        } else {
+            format!("{:.2}", v.iter().sum::<f64>() / v.len() as f64)
+        }
+    };
+    table.push_str(&format!(
+        "\ncomplete {complete}/{n}, mean time of complete runs {} s, mean distance {} m, collided runs {collided}, active collisions {active}\n",
+        mean(&times),
+        mean(&dists)
+    ));
+    (table, csv)
+}
+
+fn write_pictures(
+    out: &Path,
+    world: &World,
+    footprint: &Footprint,
+    episodes: &BTreeMap<u32, EpisodeRecord>,
+) -> Vec<String> {
+    let mut problems = Vec::new();
+    for (k, ep) in episodes {
+        let mut pic = ep.track.picture(world, footprint, None, 25);
+        for pose in &ep.collision_poses {
+            pic.footprint(footprint, pose, 0.06, swan_sim::render::COLLISION);
+        }
+        let path = out.join(format!("run_{k}.png"));
+        let png = pic
+            .rasterise(40.0)
+            .and_then(|img| img.to_png())
+            .map_err(|e| e.to_string())
+            .and_then(|bytes| std::fs::write(&path, bytes).map_err(|e| e.to_string()));
+        if let Err(e) = png {
+            problems.push(format!("{}: {e}", path.display()));
+        }
+    }
+    problems
+}
+
+fn run(o: Options) -> anyhow::Result<ExitCode> {
+    let world = load_world(&o.scene)?;
+    let name = scene_name(&o.scene);
+    let params_dir = find_params_dir(o.params_dir.as_deref())?;
+    let (footprint, time_limit_s) = sim_footprint_and_limit(&params_dir);
+    let out = o.out.clone().unwrap_or_else(|| {
+        let secs = std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .map(|d| d.as_secs())
+            .unwrap_or(0);
+        PathBuf::from(format!("runs/{name}-{secs}"))
+    });
+    let logs = out.join("logs");
+    std::fs::create_dir_all(&logs).with_context(|| format!("cannot create {}", logs.display()))?;
+
+    // The prior map: params/maps/<scene>.yaml, else rasterised from the scene into the out dir.
+    let map_file = match params_dir.join("maps").join(format!("{name}.yaml")) {
+        p if p.is_file() => p,
+        _ => write_map_files(&world, &name, &out.join("map"), 0.05)?,
+    };
+
+    // Every program and params file first, so nothing starts when something is missing.
+    let stack_params = params_dir.join("stack_sim.yaml");
+    let mut plan: Vec<(String, PathBuf, Vec<String>)> = Vec::new();
+    let mut missing = Vec::new();
+    let mut add = |node: &str, extra: Vec<String>| {
+        let Some(program) = binary(node) else {
+            missing.push(format!(
+                "binary {node} (cargo build -p swan-ros --bin {node})"
+            ));
+            return;
+        };
+        let own = params_dir.join(format!("{node}.yaml"));
+        let mut args = vec!["--ros-args".to_string()];
+        for f in [&own, &stack_params] {
+            if f.is_file() {
+                args.extend(["--params-file".into(), f.display().to_string()]);
+            } else if f == &own && node != "swan-bag" {
+                missing.push(format!("params file {}", f.display()));
+            }
+        }
+        for kv in extra {
+            args.extend(["-p".into(), kv]);
+        }
+        plan.push((node.to_string(), program, args));
+    };
+    let scene_arg = if Path::new(&o.scene).is_file() {
+        std::fs::canonicalize(&o.scene)
+            .map(|p| p.display().to_string())
+            .unwrap_or(o.scene.clone())
+    } else {
+        name.clone()
+    };
+    add(
+        "headless_sim",
+        vec![
+            format!("sim.scene_file:={scene_arg}"),
+            format!("real_time_factor:={}", o.real_time_factor),
+            format!("episodes:={}", o.runs),
+            format!("seed:={}", o.seed),
+            format!(
+                "wait_for_cmd_vel:={}",
+                o.nodes.iter().any(|n| n == "traj_tracker")
+            ),
+        ],
+    );
+    for node in &o.nodes {
+        let extra = if node == "route_planner" {
+            vec![format!("map_file:={}", map_file.display())]
+        } else {
+            Vec::new()
+        };
+        add(node, extra);
+    }
+    if !missing.is_empty() {
+        bail!(
+            "cannot start the stack, missing:\n  {}",
+            missing.join("\n  ")
+        );
+    }
+    // The recorder is one more supervised process when it is built.
+    let bag_dir = out.join("bag");
+    if o.bag {
+        match binary("swan-bag") {
+            Some(program) => plan.push((
+                "swan-bag".into(),
+                program,
+                vec![
+                    "record".into(),
+                    "-o".into(),
+                    bag_dir.display().to_string(),
+                    "--all".into(),
+                    "--ros-args".into(),
+                    "-p".into(),
+                    "use_sim_time:=true".into(),
+                ],
+            )),
+            None => {
+                eprintln!("swan sim: no swan-bag binary beside swan-sim: running without a bag")
+            }
+        }
+    }
+
+    let wall_limit = Duration::from_secs_f64(
+        o.timeout_s
+            .unwrap_or(60.0 + 2.0 * f64::from(o.runs) * (time_limit_s + 2.0) / o.real_time_factor),
+    );
+    eprintln!(
+        "swan sim: scene {name}, {} run(s) at {}x real time, seed {}, out {} (domain {})",
+        o.runs,
+        o.real_time_factor,
+        o.seed,
+        out.display(),
+        std::env::var("ROS_DOMAIN_ID").unwrap_or_else(|_| "0".into())
+    );
+
+    let runtime = tokio::runtime::Builder::new_multi_thread()
+        .worker_threads(2)
+        .enable_all()
+        .build()
+        .context("cannot start the async runtime")?;
+    let mut procs: Vec<Supervised> = Vec::new();
+    let outcome = runtime.block_on(async {
+        let node = Node::builder("swan_sim")
+            .handle_signals(true)
+            .build()
+            .context("cannot join DDS")?;
+        let events = node.subscription::<EpisodeEvent>("/sim/events", Qos::latched().with_depth(100))?;
+        let tf = node.subscription::<TFMessage>("/tf", Qos::reliable().with_depth(100))?;
+        let people = node.subscription::<People>("/sim/people", Qos::reliable().with_depth(20))?;
+        let goals = node.subscription::<PoseStamped>("/goal_pose", Qos::latched())?;
+        let shutdown = node.shutdown().clone();
+        // The recorder and the stack first, the simulator (which waits for /cmd_vel) last.
+        let mut order: Vec<_> = plan.iter().collect();
+        order.rotate_left(1);
+        for (name, program, args) in order {
+            procs.push(Supervised::spawn(name, program, args, &logs)?);
+        }
+        let mut obs = Observer::default();
+        let started = Instant::now();
+        let mut tick = tokio::time::interval(Duration::from_millis(250));
+        let mut last_progress = Instant::now();
+        let tty = std::io::stderr().is_terminal();
+        let outcome = loop {
+            tokio::select! {
+                _ = shutdown.wait() => break Outcome::Interrupted,
+                r = events.recv() => if let Ok(r) = r { obs.on_event(&r.msg) },
+                r = tf.recv() => if let Ok(r) = r { obs.on_tf(&r.msg) },
+                r = people.recv() => if let Ok(r) = r { obs.on_people(&r.msg) },
+                r = goals.recv() => if let Ok(r) = r
+                    && let Ok((_, _, pose)) = convert::pose_stamped_from_msg(&r.msg) {
+                    obs.goal = Some(pose.position());
+                },
+                _ = tick.tick() => {
+                    if obs.ended >= o.runs {
+                        break Outcome::Done;
+                    }
+                    if let Some(failed) = procs.iter_mut().find_map(|p| match p.child.try_wait() {
+                        Ok(Some(status)) => Some((p.name.clone(), status.to_string(), p.tail(), p.log.clone())),
+                        _ => None,
+                    }) {
+                        // The simulator ends itself after the last episode: give its END a moment.
+                        if failed.0 == "headless_sim" && failed.1.contains("exit status: 0") {
+                            tokio::time::sleep(Duration::from_millis(500)).await;
+                            while let Ok(Some(r)) = events.try_recv() { obs.on_event(&r.msg); }
+                            if obs.ended >= o.runs { break Outcome::Done; }
+                        }
+                        break Outcome::Died { name: failed.0, status: failed.1, tail: failed.2, log: failed.3 };
+                    }
+                    if started.elapsed() > wall_limit {
+                        break Outcome::TimedOut(wall_limit);
+                    }
+                    if last_progress.elapsed() >= Duration::from_secs(if tty { 0 } else { 2 }) {
+                        last_progress = Instant::now();
+                        let line = progress_line(&obs, o.runs);
+                        if tty { eprint!("\r{line}\x1b[K"); } else { eprintln!("{line}"); }
+                    }
+                }
+            }
+        };
+        if tty {
+            eprintln!();
+        }
+        anyhow::Ok((outcome, obs))
+    });
+    // Stop in reverse start order (the simulator first), each with a grace period.
+    for p in procs.iter_mut().rev() {
+        p.stop(Duration::from_secs(5));
+    }
+    let (outcome, obs) = outcome?;
+    let (table, csv) = metrics_table(&obs.episodes);
+    println!("\n{table}");
+    let csv_path = out.join("metrics.csv");
+    if let Err(e) = std::fs::write(&csv_path, csv) {
+        eprintln!("swan sim: cannot write {}: {e}", csv_path.display());
+    }
+    for problem in write_pictures(&out, &world, &footprint, &obs.episodes) {
+        eprintln!("swan sim: picture not written: {problem}");
+    }
+    eprintln!(
+        "swan sim: pictures, metrics.csv{} and logs in {}",
+        if bag_dir.exists() { ", the bag" } else { "" },
+        out.display()
+    );
+    Ok(match outcome {
+        Outcome::Done => ExitCode::SUCCESS,
+        Outcome::Interrupted => {
+            eprintln!("swan sim: interrupted; everything stopped");
+            ExitCode::from(130)
+        }
+        Outcome::Died {
+            name,
+            status,
+            tail,
+            log,
+        } => {
+            eprintln!(
+                "swan sim: FAILED: {name} exited ({status}) before the runs were done; its last stderr lines (all in {}):\n{tail}",
+                log.display()
+            );
+            ExitCode::from(1)
+        }
+        Outcome::TimedOut(limit) => {
+            eprintln!(
+                "swan sim: FAILED: {} of {} run(s) ended within the wall-clock limit of {:.0} s",
+                obs.ended,
+                o.runs,
+                limit.as_secs_f64()
+            );
+            ExitCode::from(1)
+        }
+    })
+}
+
+enum Outcome {
+    Done,
+    Interrupted,
+    Died {
+        name: String,
+        status: String,
+        tail: String,
+        log: PathBuf,
+    },
+    TimedOut(Duration),
+}
+
+fn progress_line(obs: &Observer, runs: u32) -> String {
+    let k = obs.current.map_or(0, |c| c + 1);
+    let (sim_t, dist) = match (obs.robot, obs.current.and_then(|c| obs.episodes.get(&c))) {
+        (Some((t, pose)), Some(ep)) => {
+            let since = ep.start.map_or(0.0, |s| t.secs_since(s));
+            let goal = obs.goal.or(ep.track.goal);
+            (
+                format!("{since:6.1} s"),
+                goal.map_or("-".into(), |g| {
+                    format!("{:5.1} m", (g - pose.position()).length())
+                }),
+            )
+        }
+        _ => ("     - s".into(), "-".into()),
+    };
+    format!(
+        "episode {k}/{runs}  sim time {sim_t}  distance to goal {dist}  ({} ended)",
+        obs.ended
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn parses_goal_and_metrics() {
+        assert_eq!(
+            parse_goal("seed 3 start (1.00, 2.00, 0.50) goal (7.25, -3.50)"),
+            Some(DVec2::new(7.25, -3.5))
+        );
+        assert_eq!(parse_goal("nothing"), None);
+        let m = parse_metrics("episode=0 seed=3 complete=true time_s=12.50");
+        assert_eq!(m.get("complete").map(String::as_str), Some("true"));
+        assert_eq!(m.len(), 4);
+    }
+
+    #[test]
+    fn arguments() {
+        let a = |s: &str| s.split_whitespace().map(String::from).collect::<Vec<_>>();
+        let Ok(Mode::Run(o)) = parse_args(&a("--scene test2_crowd --runs 3 --seed 7 --nodes none"))
+        else {
+            panic!("should parse");
+        };
+        assert_eq!(
+            (o.scene.as_str(), o.runs, o.seed, o.nodes.len()),
+            ("test2_crowd", 3, 7, 0)
+        );
+        assert!(parse_args(&a("--runs 0")).is_err());
+        assert!(parse_args(&a("--nodes planner")).is_err());
+        assert!(parse_args(&a("--bogus")).is_err());
+        assert!(parse_args(&a("--real-time-factor")).is_err());
+    }
+
+    #[test]
+    fn rasterised_scene_has_walls_and_free_space() {
+        let world = load_world("test3_indoor").expect("built-in");
+        let g = rasterise(&world, 0.1);
+        let occupied = g.data.iter().filter(|&&v| v == OCCUPIED).count();
+        let free = g.data.iter().filter(|&&v| v == FREE).count();
+        assert!(
+            occupied > 100 && free > occupied,
+            "{occupied} occupied, {free} free"
+        );
+        for start in &world.starts {
+            assert_eq!(g.at(start.position()), Some(&FREE), "start {start:?}");
+        }
+    }
+}

@@ -1,0 +1,160 @@
+//! The whole stack closed-loop over DDS, every node its own process, through `swan-sim` (the
+//! supervisor `swan sim` runs), each case in its own network namespace (tests/support).
+//!
+//! `cargo test -p swan-ros --test closed_loop` (root: network namespaces).
+
+mod support;
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::time::Duration;
+use support::*;
+
+const CASES: &[Case] = &[
+    Case {
+        name: "scene3_reaches_the_goal_without_an_active_collision",
+        run: scene3_reaches_the_goal,
+        needs_python: false,
+    },
+    Case {
+        name: "a_node_that_dies_fails_the_run_with_its_stderr",
+        run: a_node_that_dies_fails_the_run,
+        needs_python: false,
+    },
+];
+
+fn main() -> ExitCode {
+    harness(CASES)
+}
+
+fn out_dir(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("swan-closed-loop-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+/// The rows of `metrics.csv`, as column -> value.
+fn metrics(out: &Path) -> Result<Vec<BTreeMap<String, String>>, String> {
+    let text = std::fs::read_to_string(out.join("metrics.csv"))
+        .map_err(|e| format!("no metrics.csv in {}: {e}", out.display()))?;
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines
+        .next()
+        .ok_or("empty metrics.csv")?
+        .split(',')
+        .collect();
+    Ok(lines
+        .map(|l| {
+            header
+                .iter()
+                .zip(l.split(','))
+                .map(|(k, v)| (k.to_string(), v.to_string()))
+                .collect()
+        })
+        .collect())
+}
+
+/// Scene 3 (indoor, 7 pedestrians, a 1.5 m doorway) at 3x real time: the robot reaches the
+/// goal within the episode's 60 s without an active collision (contact above 0.4 m/s).
+fn scene3_reaches_the_goal() -> CaseResult {
+    let out = out_dir("scene3");
+    let params = repo_root().join("params");
+    let out_s = out.display().to_string();
+    let params_s = params.display().to_string();
+    let mut sim = Proc::spawn(
+        &bin("swan-sim"),
+        &[
+            "--scene",
+            "test3_indoor",
+            "--runs",
+            "1",
+            "--real-time-factor",
+            "3",
+            "--seed",
+            "0",
+            "--out",
+            &out_s,
+            "--params-dir",
+            &params_s,
+            "--no-bag",
+            "--timeout-s",
+            "70",
+        ],
+    )?;
+    let status = sim.wait(Duration::from_secs(80))?;
+    expect_success(&mut sim, status)?;
+    let rows = metrics(&out)?;
+    let [row] = rows.as_slice() else {
+        return Err(format!(
+            "expected one episode, got {rows:?}\n{}",
+            sim.report()
+        ));
+    };
+    if row.get("complete").map(String::as_str) != Some("true") {
+        return Err(format!(
+            "the robot did not reach the goal: {row:?} (logs and run_0.png in {out_s})\n{}",
+            sim.report()
+        ));
+    }
+    if row.get("active_collisions").map(String::as_str) != Some("0") {
+        return Err(format!("active collisions: {row:?} (run_0.png in {out_s})"));
+    }
+    if !out.join("run_0.png").is_file() {
+        return Err(format!("no picture of the run in {out_s}"));
+    }
+    let _ = std::fs::remove_dir_all(&out);
+    Ok(())
+}
+
+/// A node whose params are wrong exits at once: the run fails (exit 1), naming the node and
+/// showing its stderr, and everything else is stopped.
+fn a_node_that_dies_fails_the_run() -> CaseResult {
+    let out = out_dir("dies");
+    let params = out.join("params");
+    std::fs::create_dir_all(params.join("maps")).map_err(|e| e.to_string())?;
+    let src = repo_root().join("params");
+    for entry in std::fs::read_dir(&src).map_err(|e| e.to_string())? {
+        let p = entry.map_err(|e| e.to_string())?.path();
+        if p.is_file() {
+            let dest = params.join(p.file_name().unwrap_or_default());
+            std::fs::copy(&p, dest).map_err(|e| e.to_string())?;
+        }
+    }
+    for m in ["test3_indoor.yaml", "test3_indoor.pgm"] {
+        std::fs::copy(src.join("maps").join(m), params.join("maps").join(m))
+            .map_err(|e| e.to_string())?;
+    }
+    std::fs::write(
+        params.join("traj_tracker.yaml"),
+        "traj_tracker:\n  ros__parameters:\n    no_such_key: 1\n",
+    )
+    .map_err(|e| e.to_string())?;
+    let (out_s, params_s) = (out.display().to_string(), params.display().to_string());
+    let mut sim = Proc::spawn(
+        &bin("swan-sim"),
+        &[
+            "--runs",
+            "1",
+            "--out",
+            &out_s,
+            "--params-dir",
+            &params_s,
+            "--no-bag",
+            "--timeout-s",
+            "40",
+        ],
+    )?;
+    let status = sim.wait(Duration::from_secs(50))?;
+    let err = sim.err_seen.join("\n");
+    if status.code() != Some(1) {
+        return Err(format!("expected exit 1, got {status}\n{}", sim.report()));
+    }
+    if !(err.contains("FAILED: traj_tracker exited") && err.contains("no_such_key")) {
+        return Err(format!(
+            "the failure does not name the node and its error\n{}",
+            sim.report()
+        ));
+    }
+    let _ = std::fs::remove_dir_all(&out);
+    Ok(())
+}
