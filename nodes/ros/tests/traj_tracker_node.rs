@@ -55,10 +55,12 @@ fn main() -> ExitCode {
 const WALL_X_M: f64 = 10.0;
 /// The footprint's front overhang (the core's default), m.
 const FRONT_M: f64 = 0.85;
-/// Simulated seconds per wall second.
-/// (Real time: the watchdogs' timeouts are in sim time, and a loaded test machine must not
-/// trip them.)
-const RTF: &str = "real_time_factor:=1.0";
+/// The simulator's `real_time_factor`: 1 (the watchdogs' timeouts are in sim time, and a
+/// loaded test machine must not trip them), or `SWAN_TT_REAL_TIME_FACTOR` (stress runs).
+fn rtf_arg() -> String {
+    let f = std::env::var("SWAN_TT_REAL_TIME_FACTOR").unwrap_or_else(|_| "1.0".into());
+    format!("real_time_factor:={f}")
+}
 
 fn scene_file() -> Result<PathBuf, String> {
     let dir = std::env::temp_dir().join(format!("swan_tt_{}", std::process::id()));
@@ -77,12 +79,13 @@ fn scene_file() -> Result<PathBuf, String> {
 
 fn start_sim() -> Result<Proc, String> {
     let scene = format!("sim.scene_file:={}", scene_file()?.display());
+    let rtf = rtf_arg();
     Proc::spawn(
         &bin("headless_sim"),
         &[
             "--ros-args",
             "-p",
-            RTF,
+            &rtf,
             "-p",
             "episodes:=1",
             "-p",
