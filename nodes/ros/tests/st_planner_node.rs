@@ -349,6 +349,12 @@ fn plans_around_a_wall_and_falls_back() -> CaseResult {
         if !(first.j_time > 0.0 && first.total.is_finite() && first.solve_time_s > 0.0) {
             return Err(format!("status terms not filled: {first:?}"));
         }
+        println!(
+            "first plan: {} iterations, solve time {:.2} ms, total {:.1}",
+            first.iterations,
+            first.solve_time_s * 1e3,
+            first.total
+        );
         planner.wait_for_stderr(
             "no weights received yet: planning with default_weights",
             WAIT,
