@@ -37,13 +37,20 @@ fn dispatches_to_swan_dash_command_on_path_with_args_and_status() {
     let script: PathBuf = dir.join("swan-probe");
     std::fs::write(&script, "#!/bin/sh\necho \"probe got: $*\"\nexit 7\n").expect("write");
     std::fs::set_permissions(&script, std::fs::Permissions::from_mode(0o755)).expect("chmod");
-    let path = format!("{}:{}", dir.display(), std::env::var("PATH").unwrap_or_default());
+    let path = format!(
+        "{}:{}",
+        dir.display(),
+        std::env::var("PATH").unwrap_or_default()
+    );
     let out = swan()
         .args(["probe", "--runs", "3", "a b"])
         .env("PATH", path)
         .output()
         .expect("runs");
     assert_eq!(out.status.code(), Some(7));
-    assert_eq!(String::from_utf8_lossy(&out.stdout).trim(), "probe got: --runs 3 a b");
+    assert_eq!(
+        String::from_utf8_lossy(&out.stdout).trim(),
+        "probe got: --runs 3 a b"
+    );
     let _ = std::fs::remove_dir_all(&dir);
 }

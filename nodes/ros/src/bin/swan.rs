@@ -13,8 +13,14 @@ use std::process::{Command, ExitCode};
 
 const KNOWN: &[(&str, &str)] = &[
     ("sim", "run the whole stack against the headless simulator"),
-    ("bag", "record, play, inspect and replay rosbag2 (MCAP) bags"),
-    ("eval", "run the evaluation protocol in-process and write the results table"),
+    (
+        "bag",
+        "record, play, inspect and replay rosbag2 (MCAP) bags",
+    ),
+    (
+        "eval",
+        "run the evaluation protocol in-process and write the results table",
+    ),
 ];
 
 fn own_dir() -> Option<PathBuf> {
@@ -66,7 +72,10 @@ fn main() -> ExitCode {
         return ExitCode::from(64);
     }
     let Some(program) = find(&cmd) else {
-        eprintln!("swan: no command `{cmd}` (no swan-{cmd} beside swan or on PATH)\n\n{}", usage());
+        eprintln!(
+            "swan: no command `{cmd}` (no swan-{cmd} beside swan or on PATH)\n\n{}",
+            usage()
+        );
         return ExitCode::from(64);
     };
     let rest: Vec<OsString> = args.collect();
