@@ -655,6 +655,26 @@ fn bad_input_reads_what_it_can() -> CaseResult {
         ));
     }
 
+    // A params file with a key no core knows: refused, naming the key, before any output.
+    let params = dir.join("bad_params.yaml");
+    std::fs::write(
+        &params,
+        "st_planner:\n  ros__parameters:\n    bogus_weight: 1.0\n",
+    )
+    .map_err(|e| e.to_string())?;
+    let out = dir.join("bad_params_out");
+    let (ok, _, stderr) = run_bag(&[
+        "replay",
+        &bag.to_string_lossy(),
+        "-o",
+        &out.to_string_lossy(),
+        "--params",
+        &params.to_string_lossy(),
+    ])?;
+    if ok || !stderr.contains("bogus_weight") || out.exists() {
+        return Err(format!("replay with an unknown param: ok={ok}\n{stderr}"));
+    }
+
     // Not a bag at all: a clear error, exit 1, no panic.
     let junk = dir.join("junk.mcap");
     std::fs::write(&junk, b"this is not an mcap file").map_err(|e| e.to_string())?;
