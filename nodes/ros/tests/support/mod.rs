@@ -18,6 +18,7 @@ use swan_ros::{DdsConfig, Node};
 
 pub type CaseResult = Result<(), String>;
 
+#[derive(Clone, Copy)]
 pub struct Case {
     pub name: &'static str,
     pub run: fn() -> CaseResult,
