@@ -24,10 +24,62 @@ pub fn builtin(name: &str) -> Option<Result<World, SceneError>> {
         .map(|(file, text)| World::from_yaml(text, Path::new(file)))
 }
 
+/// Where [`find`] got a scene from.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum SceneSource {
+    File(std::path::PathBuf),
+    Builtin(&'static str),
+}
+
+/// A scene by what a user typed: a file if the path exists, else a built-in scene by name or
+/// by file name (so `params/scenes/training.yaml` works from any directory, as `training`).
+pub fn find(scene: &str) -> Result<(World, SceneSource), SceneError> {
+    let path = Path::new(scene);
+    if path.is_file() {
+        return Ok((World::load(path)?, SceneSource::File(path.to_path_buf())));
+    }
+    let stem = path.file_stem().and_then(|s| s.to_str()).unwrap_or(scene);
+    match ALL
+        .iter()
+        .find(|(file, _)| file.trim_end_matches(".yaml") == stem)
+    {
+        Some((file, text)) => Ok((
+            World::from_yaml(text, Path::new(file))?,
+            SceneSource::Builtin(file.trim_end_matches(".yaml")),
+        )),
+        None => Err(SceneError::Unknown {
+            name: scene.to_string(),
+            builtin: ALL
+                .iter()
+                .map(|(f, _)| f.trim_end_matches(".yaml"))
+                .collect::<Vec<_>>()
+                .join(", "),
+        }),
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::robot::RobotParams;
+
+    #[test]
+    fn find_takes_files_builtin_names_and_names_the_unknown() {
+        let (_, src) = find("test3_indoor").expect("built-in");
+        assert_eq!(src, SceneSource::Builtin("test3_indoor"));
+        let (_, src) = find("/nowhere/params/scenes/training.yaml").expect("by file name");
+        assert_eq!(src, SceneSource::Builtin("training"));
+        let here = concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../../params/scenes/test2_crowd.yaml"
+        );
+        assert!(matches!(find(here).expect("file").1, SceneSource::File(_)));
+        let e = find("atlantis").expect_err("unknown");
+        assert!(
+            e.to_string().contains("`atlantis`") && e.to_string().contains("test2_crowd"),
+            "{e}"
+        );
+    }
 
     #[test]
     fn builtin_scenes_load_with_the_papers_counts() {

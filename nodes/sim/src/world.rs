@@ -113,6 +113,8 @@ pub enum SceneError {
         entry: String,
         message: String,
     },
+    #[error("scene `{name}` is neither a file nor a built-in scene (built-in: {builtin})")]
+    Unknown { name: String, builtin: String },
 }
 
 /// Which piece of static geometry a segment belongs to.

@@ -13,7 +13,6 @@
 
 use anyhow::{Context as _, bail};
 use serde::{Deserialize, Serialize};
-use std::path::Path;
 use std::time::{Duration, Instant};
 use swan_common::params::{NodeParams, Violation, check_positive, check_range, check_range_int};
 use swan_common::{DVec2, Pose2, Time};
@@ -109,28 +108,15 @@ impl NodeParams for HeadlessSimParams {
     }
 }
 
-/// The scene: a file if the path exists, else one of the built-in scenes by name or file name
-/// (so the default works from any directory).
+/// The scene, logging where it came from (see [`swan_sim::scenes::find`]).
 fn load_world(scene: &str) -> anyhow::Result<World> {
-    let path = Path::new(scene);
-    if path.exists() {
-        return World::load(path).with_context(|| format!("cannot load scene {scene}"));
+    let (world, source) = swan_sim::scenes::find(scene)?;
+    if let swan_sim::scenes::SceneSource::Builtin(name) = source
+        && name != scene
+    {
+        log::info!("scene file {scene} not found here: using the built-in scene `{name}`");
     }
-    let stem = path.file_stem().and_then(|s| s.to_str()).unwrap_or(scene);
-    match swan_sim::scenes::builtin(stem) {
-        Some(world) => {
-            log::info!("scene file {scene} not found here: using the built-in scene `{stem}`");
-            world.with_context(|| format!("built-in scene {stem}"))
-        }
-        None => bail!(
-            "scene `{scene}` is neither a file nor a built-in scene (built-in: {})",
-            swan_sim::scenes::ALL
-                .iter()
-                .map(|(f, _)| f.trim_end_matches(".yaml"))
-                .collect::<Vec<_>>()
-                .join(", ")
-        ),
-    }
+    Ok(world)
 }
 
 fn event_msg(

@@ -243,22 +243,7 @@ fn main() -> ExitCode {
 
 /// The scene: a file if the path exists, else a built-in scene by name.
 fn load_world(scene: &str) -> anyhow::Result<World> {
-    let path = Path::new(scene);
-    if path.is_file() {
-        return World::load(path).with_context(|| format!("cannot load scene file {scene}"));
-    }
-    let stem = path.file_stem().and_then(|s| s.to_str()).unwrap_or(scene);
-    match swan_sim::scenes::builtin(stem) {
-        Some(w) => w.with_context(|| format!("built-in scene {stem}")),
-        None => bail!(
-            "scene `{scene}` is neither a file nor a built-in scene (built-in: {})",
-            swan_sim::scenes::ALL
-                .iter()
-                .map(|(f, _)| f.trim_end_matches(".yaml"))
-                .collect::<Vec<_>>()
-                .join(", ")
-        ),
-    }
+    Ok(swan_sim::scenes::find(scene)?.0)
 }
 
 /// A scene as a mapping run would leave it: static edges and obstacle interiors occupied, the
