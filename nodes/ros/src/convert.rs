@@ -205,17 +205,6 @@ pub fn weights_to_msg(
     }
 }
 
-/// A planar heading as the rotation about z.
-pub fn quaternion_from_yaw(yaw_rad: f64) -> Quaternion {
-    let (s, c) = (0.5 * yaw_rad).sin_cos();
-    Quaternion {
-        x: 0.0,
-        y: 0.0,
-        z: s,
-        w: c,
-    }
-}
-
 /// The heading (rotation about z) of a quaternion; roll and pitch are ignored, as a planar
 /// robot must. The quaternion need not be normalised, but must not be zero or non-finite.
 pub fn yaw_from_quaternion(q: &Quaternion, type_name: &'static str) -> Result<f64, ConvertError> {
@@ -228,7 +217,7 @@ pub fn yaw_from_quaternion(q: &Quaternion, type_name: &'static str) -> Result<f6
             allowed: "a finite, non-zero quaternion",
         });
     }
-    Ok((2.0 * (q.w * q.z + q.x * q.y)).atan2(1.0 - 2.0 * (q.y * q.y + q.z * q.z)))
+    Ok(q.yaw())
 }
 
 pub fn pose_to_msg(p: &Pose2) -> Pose {
@@ -238,7 +227,7 @@ pub fn pose_to_msg(p: &Pose2) -> Pose {
             y: p.y_m,
             z: 0.0,
         },
-        orientation: quaternion_from_yaw(p.yaw_rad),
+        orientation: Quaternion::from_yaw(p.yaw_rad),
     }
 }
 
@@ -281,7 +270,7 @@ pub fn transform_to_msg(stamp: Time, parent: &str, child: &str, p: &Pose2) -> Tr
                 y: p.y_m,
                 z: 0.0,
             },
-            rotation: quaternion_from_yaw(p.yaw_rad),
+            rotation: Quaternion::from_yaw(p.yaw_rad),
         },
     }
 }
@@ -557,7 +546,7 @@ mod tests {
         bad.info.resolution = 0.0;
         assert!(grid_from_msg(&bad).is_err());
         let mut bad = m;
-        bad.info.origin.orientation = quaternion_from_yaw(0.5);
+        bad.info.origin.orientation = Quaternion::from_yaw(0.5);
         assert!(matches!(
             grid_from_msg(&bad),
             Err(ConvertError::RotatedGrid { .. })
