@@ -9,7 +9,6 @@
 //! from the same host clock, so it covers serialisation, the UDP hop, the receiving event
 //! loop, deserialisation and the wake-up of the receiving task.
 
-use std::path::Path;
 use std::process::{Command, ExitCode, Stdio};
 use std::time::{Duration, Instant};
 
@@ -18,6 +17,9 @@ use swan_common::Time;
 use swan_msgs::sensor_msgs::LaserScan;
 use swan_ros::synthetic::RoomLidar;
 use swan_ros::{Clock, DdsConfig, Node, Qos, convert};
+
+#[path = "../tests/support/mod.rs"]
+mod support;
 
 const TOPIC: &str = "/bench/scan";
 const WARM_UP: usize = 100;
@@ -46,34 +48,7 @@ fn main() -> ExitCode {
 }
 
 fn outer() -> Result<(), String> {
-    let exe = std::env::current_exe().map_err(|e| e.to_string())?;
-    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../tools/netns-run.sh");
-    let status = Command::new(&script)
-        .arg(&exe)
-        .env("SWAN_BENCH_ROLE", "receiver")
-        .env_remove("ROS_DOMAIN_ID")
-        .env_remove("SWAN_DDS_INTERFACES")
-        .status();
-    // 125/127: netns-run.sh found no namespaces or tools; no script: a copied binary.
-    match status.as_ref().map(|s| s.code()) {
-        Ok(Some(0)) => Ok(()),
-        Ok(Some(125 | 127)) | Err(_) => {
-            eprintln!("dds_latency: no network namespace here; measuring on the host's loopback");
-            let domain = 100 + std::process::id() % 100;
-            let status = Command::new(&exe)
-                .env("SWAN_BENCH_ROLE", "receiver")
-                .env("ROS_DOMAIN_ID", domain.to_string())
-                .env("SWAN_DDS_INTERFACES", "lo")
-                .status()
-                .map_err(|e| e.to_string())?;
-            if status.success() {
-                Ok(())
-            } else {
-                Err(format!("receiver failed: {status}"))
-            }
-        }
-        Ok(_) => Err(format!("receiver failed: {status:?}")),
-    }
+    support::rerun_bench_isolated("receiver", "dds_latency")
 }
 
 fn runtime() -> Result<tokio::runtime::Runtime, String> {

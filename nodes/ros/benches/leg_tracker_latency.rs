@@ -13,8 +13,7 @@
 //! serialisation and hop back here. With both lidars written back to back, the rear scan's
 //! figure also carries the front scan's processing time, as it does on the robot.
 
-use std::path::Path;
-use std::process::{Command, ExitCode};
+use std::process::ExitCode;
 use std::time::{Duration, Instant};
 
 use swan_common::Time;
@@ -43,35 +42,7 @@ fn main() -> ExitCode {
 }
 
 fn outer() -> Result<(), String> {
-    let exe = std::env::current_exe().map_err(|e| e.to_string())?;
-    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../tools/netns-run.sh");
-    let status = Command::new(&script)
-        .arg(&exe)
-        .env("SWAN_BENCH_ROLE", "inner")
-        .env_remove("ROS_DOMAIN_ID")
-        .env_remove("SWAN_DDS_INTERFACES")
-        .status();
-    match status.as_ref().map(|s| s.code()) {
-        Ok(Some(0)) => Ok(()),
-        Ok(Some(125 | 127)) | Err(_) => {
-            eprintln!(
-                "leg_tracker_latency: no network namespace here; measuring on the host's loopback"
-            );
-            let domain = 100 + std::process::id() % 100;
-            let status = Command::new(&exe)
-                .env("SWAN_BENCH_ROLE", "inner")
-                .env("ROS_DOMAIN_ID", domain.to_string())
-                .env("SWAN_DDS_INTERFACES", "lo")
-                .status()
-                .map_err(|e| e.to_string())?;
-            if status.success() {
-                Ok(())
-            } else {
-                Err(format!("measurement failed: {status}"))
-            }
-        }
-        Ok(_) => Err(format!("measurement failed: {status:?}")),
-    }
+    support::rerun_bench_isolated("inner", "leg_tracker_latency")
 }
 
 fn percentile(sorted: &[f64], p: f64) -> f64 {

@@ -385,3 +385,37 @@ pub fn swan_node(name: &str) -> Result<Node, String> {
         .build()
         .map_err(|e| e.to_string())
 }
+
+/// For benchmarks: re-runs this executable with `SWAN_BENCH_ROLE=role` inside a fresh network
+/// namespace (`tools/netns-run.sh`), or, where namespaces are unavailable (netns-run.sh exits
+/// 125/127, or a copied binary has no script beside it), on the host's loopback with a domain
+/// of its own. `tag` names the benchmark in messages.
+pub fn rerun_bench_isolated(role: &str, tag: &str) -> Result<(), String> {
+    let exe = std::env::current_exe().map_err(|e| e.to_string())?;
+    let script = repo_root().join("tools/netns-run.sh");
+    let status = Command::new(&script)
+        .arg(&exe)
+        .env("SWAN_BENCH_ROLE", role)
+        .env_remove("ROS_DOMAIN_ID")
+        .env_remove("SWAN_DDS_INTERFACES")
+        .status();
+    match status.as_ref().map(|s| s.code()) {
+        Ok(Some(0)) => Ok(()),
+        Ok(Some(125 | 127)) | Err(_) => {
+            eprintln!("{tag}: no network namespace here; measuring on the host's loopback");
+            let domain = 100 + std::process::id() % 100;
+            let status = Command::new(&exe)
+                .env("SWAN_BENCH_ROLE", role)
+                .env("ROS_DOMAIN_ID", domain.to_string())
+                .env("SWAN_DDS_INTERFACES", "lo")
+                .status()
+                .map_err(|e| e.to_string())?;
+            if status.success() {
+                Ok(())
+            } else {
+                Err(format!("{tag} {role} failed: {status}"))
+            }
+        }
+        Ok(_) => Err(format!("{tag} {role} failed: {status:?}")),
+    }
+}
