@@ -24,4 +24,6 @@ pub use scan::Scan;
 pub use tf::{TfError, TfTree};
 pub use time::Time;
 pub use trajectory::{PolyPiece, PolyTrajectory, TrajectoryError, TrajectoryState};
-pub use weights::{PlannerWeights, WeightSource};
+pub use weights::{
+    ACTION_DECADES, NonFiniteAction, PlannerWeights, WeightSource, weight_from_action,
+};

@@ -76,4 +76,62 @@ impl PlannerWeights {
     pub fn is_valid(&self) -> bool {
         self.to_array().iter().all(|w| w.is_finite() && *w >= 0.0)
     }
+
+    /// The weights a policy action means: `w_i = 10^(ACTION_DECADES * clamp(a_i, -1, 1))`
+    /// around the balanced set `all = 1`, so a zero action is the paper's `ST(all = 1)` and
+    /// each weight spans [0.032, 31.6]. The training environment and the inference node both
+    /// call this; a non-finite action is an error, never a weight.
+    pub fn from_action(action: &[f32; 5]) -> Result<Self, NonFiniteAction> {
+        let mut w = [0.0; 5];
+        for (i, a) in action.iter().enumerate() {
+            w[i] = weight_from_action(1.0, *a, i)?;
+        }
+        Ok(Self::from_array(w))
+    }
+}
+
+/// How many decades either side of its base a weight can move under a policy action.
+pub const ACTION_DECADES: f64 = 1.5;
+
+/// A policy produced a NaN or infinite action component.
+#[derive(Clone, Copy, Debug, PartialEq, thiserror::Error)]
+#[error("policy action component {index} is {value}, not a finite number")]
+pub struct NonFiniteAction {
+    pub index: usize,
+    pub value: f32,
+}
+
+/// `base * 10^(ACTION_DECADES * clamp(a, -1, 1))`: the one action-to-weight mapping, for the
+/// planner's weights and the DWA baseline's alike. `index` only names the component in the
+/// error.
+pub fn weight_from_action(base: f64, a: f32, index: usize) -> Result<f64, NonFiniteAction> {
+    if !a.is_finite() {
+        return Err(NonFiniteAction { index, value: a });
+    }
+    let a = f64::from(a).clamp(-1.0, 1.0);
+    Ok(base * 10f64.powf(ACTION_DECADES * a))
+}
+
+#[cfg(test)]
+mod action_tests {
+    use super::*;
+
+    #[test]
+    fn zero_action_is_all_ones_and_range_is_clamped() {
+        let w = PlannerWeights::from_action(&[0.0; 5]).expect("finite");
+        assert_eq!(w, PlannerWeights::uniform(1.0));
+        let hi = PlannerWeights::from_action(&[1.0, 5.0, -1.0, -9.0, 0.5]).expect("finite");
+        let top = 10f64.powf(ACTION_DECADES);
+        assert!((hi.w_time - top).abs() < 1e-9 && (hi.w_feasibility - top).abs() < 1e-9);
+        assert!((hi.w_yaw_rate - 1.0 / top).abs() < 1e-12);
+        assert!((hi.w_static - 1.0 / top).abs() < 1e-12);
+        assert!((hi.w_dynamic - 10f64.powf(0.75)).abs() < 1e-9);
+    }
+
+    #[test]
+    fn non_finite_action_is_an_error() {
+        let e = PlannerWeights::from_action(&[0.0, 0.0, f32::NAN, 0.0, 0.0]).unwrap_err();
+        assert_eq!(e.index, 2);
+        assert!(PlannerWeights::from_action(&[f32::INFINITY, 0.0, 0.0, 0.0, 0.0]).is_err());
+    }
 }

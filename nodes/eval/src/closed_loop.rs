@@ -135,12 +135,9 @@ pub struct KinematicState {
 }
 
 impl KinematicState {
-    pub fn to_array(&self) -> [f32; 3] {
-        [
-            self.speed_mps as f32,
-            self.yaw_rate_radps as f32,
-            self.yaw_rad as f32,
-        ]
+    /// The policy's state vector, from the one definition in `swan-local-maps`.
+    pub fn to_array(&self) -> [f32; swan_local_maps::STATE_LEN] {
+        swan_local_maps::policy_state(self.speed_mps, self.yaw_rate_radps, self.yaw_rad)
     }
 }
 

@@ -62,6 +62,18 @@ impl DwaWeights {
             w_speed: a[3],
         }
     }
+
+    /// The weights a (DADWA) policy action means: each default weight times
+    /// `10^(ACTION_DECADES * clamp(a_i, -1, 1))`, the same mapping as the planner's weights,
+    /// so a zero action is the hand-picked default.
+    pub fn from_action(action: &[f32; 4]) -> Result<Self, swan_common::NonFiniteAction> {
+        let base = Self::default().to_array();
+        let mut w = [0.0; 4];
+        for (i, a) in action.iter().enumerate() {
+            w[i] = swan_common::weight_from_action(base[i], *a, i)?;
+        }
+        Ok(Self::from_array(w))
+    }
 }
 
 /// The DWA's parameters (the robot's limits are the simulator's defaults).

@@ -31,7 +31,7 @@ pub use costmap::{RollingCostmap, ScanInput, ScanStats};
 pub use distance::SignedDistanceField;
 pub use observation::{
     BLACK, EncodeStats, GREY, OBS_CELLS, OBS_RESOLUTION_M, ObservationError, ObservationMaps,
-    TENSOR_LEN, WHITE, encode_observation, encode_observation_into,
+    STATE_LEN, TENSOR_LEN, WHITE, encode_observation, encode_observation_into, policy_state,
 };
 pub use params::{CostmapParams, DistanceFieldParams, LocalMapsParams, ObsParams};
 pub use pipeline::{

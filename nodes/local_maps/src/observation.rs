@@ -27,6 +27,24 @@ pub const WHITE: i8 = 100;
 /// Length of the network input written by [`ObservationMaps::write_tensor`].
 pub const TENSOR_LEN: usize = 2 * OBS_CELLS * OBS_CELLS;
 
+/// Length of the policy's kinematic state vector written by [`policy_state`].
+pub const STATE_LEN: usize = 5;
+
+/// The kinematic state `X = {v, yaw}` the policy sees beside the maps (paper, section III-A),
+/// from odometry exactly as the inference node reads `/odom`: `[v_x, v_y, cos yaw, sin yaw,
+/// yaw_rate]` with the velocity in odom (the maps' axes), m/s, and the yaw rate in rad/s.
+/// Yaw goes in as cosine and sine so the input has no jump at +-pi.
+pub fn policy_state(speed_mps: f64, yaw_rate_radps: f64, yaw_rad: f64) -> [f32; STATE_LEN] {
+    let (s, c) = yaw_rad.sin_cos();
+    [
+        (speed_mps * c) as f32,
+        (speed_mps * s) as f32,
+        c as f32,
+        s as f32,
+        yaw_rate_radps as f32,
+    ]
+}
+
 const HALF_CELLS: f64 = OBS_CELLS as f64 / 2.0;
 
 /// `I_s` and `I_p`, both centred on the robot.
