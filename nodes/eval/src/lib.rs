@@ -1,6 +1,7 @@
 //! Swan's evaluation harness: the in-process closed loop ([`closed_loop`]) of the cores the
 //! nodes run, the DWA baseline ([`dwa`]), the paper's protocol ([`protocol`]), metrics with
-//! Wilson intervals ([`metrics`]) and the tables and plots of a results directory ([`report`]).
+//! Wilson intervals ([`metrics`]), the tables and plots of a results directory ([`report`]),
+//! and the reinforcement-learning environment of the weights policy ([`rl`]).
 
 pub mod cli;
 pub mod closed_loop;
@@ -8,3 +9,4 @@ pub mod dwa;
 pub mod metrics;
 pub mod protocol;
 pub mod report;
+pub mod rl;
