@@ -1,0 +1,20 @@
+# weight_policy parameters: every key with its default (units in the key names: _s). Generated
+# by `weight_policy --dump-params`; explained in docs/nodes/weight_policy.md.
+# Use: weight_policy --ros-args --params-file params/weight_policy.yaml
+weight_policy:
+  ros__parameters:
+    model_path: train/models/weight_policy.onnx  # relative: from the working directory
+    runtime_library: ''  # libonnxruntime.so.1.31.x; '' = $ORT_DYLIB_PATH, else tools/onnxruntime-lib.sh's
+    period_s: 1.0  # s of ROS time between inferences (the paper: 1 Hz)
+    max_observation_age_s: 1.0  # s; older maps or odometry -> fallback weights
+    intra_threads: 1  # ONNX Runtime intra-op threads (1..64)
+    frame_id: odom  # frame of the maps and of /odom
+    fallback_weights:  # dimensionless, >= 0; published marked fallback when the policy cannot speak
+      w_time: 1.0
+      w_feasibility: 1.0
+      w_yaw_rate: 1.0
+      w_static: 1.0
+      w_dynamic: 1.0
+    fallback_without_model: false  # true: no usable model at start -> fallback weights instead of exit 1
+    log_interval_s: 5.0  # s (wall) between two warnings of one kind
+    use_sim_time: false
