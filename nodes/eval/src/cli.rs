@@ -22,7 +22,8 @@ USAGE: swan-eval [OPTIONS]
   --runs N           runs per scene and method (default 100); seeds are SEED..SEED+N for every method
   --seed SEED        first seed (default 1)
   --methods LIST     all (the paper's six fixed sets + DWA), paper, dwa, a name such as ST(all=1)
-                     or ST(w_dynamic=5), or file:PATH.yaml (a weights file); default all
+                     or ST(w_dynamic=5), or file:PATH.yaml (a weights file), or onnx:PATH.onnx (a policy
+                     model, named policy(<stem>)); default all
   --perception MODE  ground_truth (default) or leg_tracker
   --threads N        worker threads (default: all cores)
   --out DIR          results directory (default results/)

@@ -7,6 +7,7 @@ pub mod cli;
 pub mod closed_loop;
 pub mod dwa;
 pub mod metrics;
+pub mod onnx_source;
 pub mod protocol;
 pub mod report;
 pub mod rl;

@@ -3,7 +3,7 @@
 
 use std::collections::BTreeMap;
 use std::io::Write;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::Instant;
@@ -12,15 +12,21 @@ use serde::Deserialize;
 use swan_common::PlannerWeights;
 use swan_sim::sim::Sim;
 
-use crate::closed_loop::{Action, Episode, FixedWeights, LoopError, LoopParams, Perception};
+use crate::closed_loop::{
+    Action, Episode, FixedWeights, LoopError, LoopParams, Perception, SourceError, WeightSource,
+};
 use crate::dwa::DwaWeights;
 use crate::metrics::RunRecord;
+use crate::onnx_source::OnnxPolicy;
 
 /// One method of the table.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Method {
     pub name: String,
     pub action: Action,
+    /// An ONNX policy that sets the weights every period (`onnx:PATH`); `action` is then the
+    /// weights before its first period. `None`: `action` throughout.
+    pub policy: Option<PathBuf>,
 }
 
 impl Method {
@@ -37,6 +43,7 @@ pub fn paper_fixed_methods() -> Vec<Method> {
     let mut out = vec![Method {
         name: "ST(all=1)".into(),
         action: Action::Planner(PlannerWeights::uniform(1.0)),
+        policy: None,
     }];
     for (i, n) in PlannerWeights::NAMES.iter().enumerate() {
         let mut a = [1.0; 5];
@@ -44,6 +51,7 @@ pub fn paper_fixed_methods() -> Vec<Method> {
         out.push(Method {
             name: format!("ST({n}=5)"),
             action: Action::Planner(PlannerWeights::from_array(a)),
+            policy: None,
         });
     }
     out
@@ -54,6 +62,7 @@ pub fn dwa_method() -> Method {
     Method {
         name: "DWA".into(),
         action: Action::Dwa(DwaWeights::default()),
+        policy: None,
     }
 }
 
@@ -86,11 +95,13 @@ pub enum ProtocolError {
         source: Box<LoopError>,
     },
     #[error(
-        "unknown method `{0}` (all, paper, dwa, ST(all=1), ST(w_time=5), ..., or file:PATH.yaml)"
+        "unknown method `{0}` (all, paper, dwa, ST(all=1), ST(w_time=5), ..., file:PATH.yaml or onnx:PATH.onnx)"
     )]
     UnknownMethod(String),
     #[error("weights file {path}: {message}")]
     WeightsFile { path: String, message: String },
+    #[error("{message}")]
+    PolicyModel { path: String, message: String },
 }
 
 /// A user's weights file: `name` (optional) and either the planner's five weights or DWA's.
@@ -131,7 +142,25 @@ pub fn load_weights_file(path: &Path) -> Result<Method, ProtocolError> {
             .map(|s| s.to_string_lossy().into_owned())
             .unwrap_or_else(|| "file".into())
     });
-    Ok(Method { name, action })
+    Ok(Method {
+        name,
+        action,
+        policy: None,
+    })
+}
+
+/// An ONNX policy method (`onnx:PATH`), named `policy(<file stem>)`. The model is loaded once
+/// here to refuse a bad one before any run (each run loads its own session).
+pub fn onnx_method(path: &Path) -> Result<Method, ProtocolError> {
+    let p = OnnxPolicy::load(path).map_err(|e| ProtocolError::PolicyModel {
+        path: path.display().to_string(),
+        message: e.to_string(),
+    })?;
+    Ok(Method {
+        name: OnnxPolicy::name_for(path),
+        action: p.initial_action(),
+        policy: Some(path.to_path_buf()),
+    })
 }
 
 /// Parses a comma-separated method list.
@@ -145,6 +174,8 @@ pub fn parse_methods(spec: &str) -> Result<Vec<Method>, ProtocolError> {
             _ => {
                 if let Some(path) = item.strip_prefix("file:") {
                     out.push(load_weights_file(Path::new(path))?);
+                } else if let Some(path) = item.strip_prefix("onnx:") {
+                    out.push(onnx_method(Path::new(path))?);
                 } else if let Some(m) = all_methods().into_iter().find(|m| m.name == item) {
                     out.push(m);
                 } else {
@@ -203,7 +234,16 @@ pub fn run_one(
 ) -> Result<(RunRecord, Episode), LoopError> {
     let t0 = Instant::now();
     let mut ep = Episode::new(sim, params, seed, method.action)?;
-    ep.run_to_end(&mut method.source())?;
+    let mut source: Box<dyn WeightSource> = match &method.policy {
+        Some(path) => Box::new(OnnxPolicy::load(path).map_err(|e| {
+            LoopError::Source(SourceError {
+                source_name: method.name.clone(),
+                message: e.to_string(),
+            })
+        })?),
+        None => Box::new(method.source()),
+    };
+    ep.run_to_end(source.as_mut())?;
     let stats = ep.stats();
     let rec = RunRecord {
         scene: scene.to_string(),
