@@ -110,6 +110,8 @@ fn action_vec(a: &PyReadonlyArrayDyn<'_, f32>) -> Vec<f32> {
     a.as_array().iter().copied().collect()
 }
 
+type Obs<'py> = (Bound<'py, PyArrayDyn<f32>>, Bound<'py, PyArray1<f32>>);
+
 /// One world: `reset(seed) -> (maps[2,50,50], state[5])`, `step(action) -> (maps, state,
 /// reward, terminated, truncated, info)`.
 #[pyclass(module = "swan_gym._swan_gym")]
@@ -150,11 +152,7 @@ impl Env {
         self.inner.action_len()
     }
 
-    fn reset<'py>(
-        &mut self,
-        py: Python<'py>,
-        seed: u64,
-    ) -> PyResult<(Bound<'py, PyArrayDyn<f32>>, Bound<'py, PyArray1<f32>>)> {
+    fn reset<'py>(&mut self, py: Python<'py>, seed: u64) -> PyResult<Obs<'py>> {
         let env = &mut self.inner;
         let obs = py.detach(|| env.reset(seed)).map_err(py_err)?;
         Ok((
