@@ -3,17 +3,28 @@
 //! simulator exists, and the peer of the DDS tests and benchmarks.
 //!
 //! `swan_talker --ros-args --params-file talker.yaml -p rate_hz:=20 -r scan:=/scan_front`
+//!
+//! With `message: weights` it publishes fixed `swan_msgs/PlannerWeights` instead (values and
+//! `source` from `weights.*`), stamped with the tick's ROS time: a stand-in for the weight
+//! policy in the two-computer test (the planner cannot tell it from the policy on the wire).
+//!
+//! `swan_talker --ros-args -p message:=weights -p topic:=/st_planner/weights -p rate_hz:=1.0
+//!  -p qos:=reliable -p weights.w_time:=2.5 -p use_sim_time:=true`
 
 use anyhow::Context as _;
 use serde::{Deserialize, Serialize};
 use swan_common::params::{NodeParams, Violation, check_positive, check_range, check_range_int};
+use swan_common::{PlannerWeights, WeightSource};
 use swan_msgs::sensor_msgs::LaserScan;
+use swan_msgs::swan_msgs::PlannerWeights as WeightsMsg;
 use swan_ros::synthetic::RoomLidar;
-use swan_ros::{Qos, convert};
+use swan_ros::{Publisher, Qos, convert};
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 struct TalkerParams {
+    /// What to publish: `scan` (sensor_msgs/LaserScan) or `weights` (swan_msgs/PlannerWeights).
+    message: String,
     /// Topic to publish on (relative names resolve in the node's namespace; `-r` remaps apply).
     topic: String,
     /// `header.frame_id` of the scans.
@@ -36,9 +47,70 @@ struct TalkerParams {
     person_speed_mps: f64,
     /// QoS preset: `sensor_data`, `reliable` or `latched`.
     qos: String,
-    /// Scans to publish before going quiet (the node stays up, e.g. for latched late
+    /// Messages to publish before going quiet (the node stays up, e.g. for latched late
     /// joiners); 0 publishes until shut down.
     max_count: i64,
+    /// The weights published with `message: weights`.
+    weights: WeightsParams,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+struct WeightsParams {
+    w_time: f64,
+    w_feasibility: f64,
+    w_yaw_rate: f64,
+    w_static: f64,
+    w_dynamic: f64,
+    /// `source` of the messages: `policy`, `fallback` or `fixed`.
+    source: String,
+}
+
+impl Default for WeightsParams {
+    fn default() -> Self {
+        let w = PlannerWeights::default();
+        Self {
+            w_time: w.w_time,
+            w_feasibility: w.w_feasibility,
+            w_yaw_rate: w.w_yaw_rate,
+            w_static: w.w_static,
+            w_dynamic: w.w_dynamic,
+            source: "policy".into(),
+        }
+    }
+}
+
+impl WeightsParams {
+    fn weights(&self) -> PlannerWeights {
+        PlannerWeights {
+            w_time: self.w_time,
+            w_feasibility: self.w_feasibility,
+            w_yaw_rate: self.w_yaw_rate,
+            w_static: self.w_static,
+            w_dynamic: self.w_dynamic,
+        }
+    }
+
+    fn source(&self) -> Option<WeightSource> {
+        match self.source.as_str() {
+            "policy" => Some(WeightSource::Policy),
+            "fallback" => Some(WeightSource::Fallback),
+            "fixed" => Some(WeightSource::Fixed),
+            _ => None,
+        }
+    }
+}
+
+/// What the talker publishes.
+enum Output {
+    Scan(RoomLidar),
+    Weights(PlannerWeights, WeightSource),
+}
+
+/// An output with its publisher.
+enum Sender {
+    Scan(RoomLidar, Publisher<LaserScan>),
+    Weights(PlannerWeights, WeightSource, Publisher<WeightsMsg>),
 }
 
 impl Default for TalkerParams {
@@ -56,6 +128,8 @@ impl Default for TalkerParams {
             person_speed_mps: 0.8,
             qos: "sensor_data".into(),
             max_count: 0,
+            message: "scan".into(),
+            weights: WeightsParams::default(),
         }
     }
 }
@@ -76,6 +150,27 @@ impl NodeParams for TalkerParams {
         if Qos::from_name(&self.qos).is_none() {
             return Err(Violation::new("qos", &self.qos, Qos::NAMES));
         }
+        if !matches!(self.message.as_str(), "scan" | "weights") {
+            return Err(Violation::new("message", &self.message, "scan or weights"));
+        }
+        let w = &self.weights;
+        for (key, v) in [
+            ("weights.w_time", w.w_time),
+            ("weights.w_feasibility", w.w_feasibility),
+            ("weights.w_yaw_rate", w.w_yaw_rate),
+            ("weights.w_static", w.w_static),
+            ("weights.w_dynamic", w.w_dynamic),
+        ] {
+            // The planner's own bounds on the wire (>= 0, finite): not sending what it refuses.
+            check_range(key, v, 0.0, 1e6)?;
+        }
+        if w.source().is_none() {
+            return Err(Violation::new(
+                "weights.source",
+                &w.source,
+                "policy, fallback or fixed",
+            ));
+        }
         check_range_int("max_count", self.max_count, 0, i64::MAX)
     }
 }
@@ -86,26 +181,39 @@ fn main() -> anyhow::Result<()> {
         anyhow::bail!("unexpected argument `{extra}` (settings are params: -p name:=value)");
     }
     let qos = Qos::from_name(&p.qos).context("qos was validated")?;
-    let lidar = RoomLidar {
-        frame_id: p.frame_id.clone(),
-        beams: usize::try_from(p.beams).context("beams was validated")?,
-        fov_rad: p.fov_rad,
-        range_min_m: p.range_min_m,
-        range_max_m: p.range_max_m,
-        room_length_m: p.room_length_m,
-        room_width_m: p.room_width_m,
-        person_radius_m: 0.25,
-        person_speed_mps: p.person_speed_mps,
-        scan_time_s: 1.0 / p.rate_hz,
+    let output = if p.message == "weights" {
+        let source = p.weights.source().context("source was validated")?;
+        Output::Weights(p.weights.weights(), source)
+    } else {
+        Output::Scan(RoomLidar {
+            frame_id: p.frame_id.clone(),
+            beams: usize::try_from(p.beams).context("beams was validated")?,
+            fov_rad: p.fov_rad,
+            range_min_m: p.range_min_m,
+            range_max_m: p.range_max_m,
+            room_length_m: p.room_length_m,
+            room_width_m: p.room_width_m,
+            person_radius_m: 0.25,
+            person_speed_mps: p.person_speed_mps,
+            scan_time_s: 1.0 / p.rate_hz,
+        })
     };
     ctx.run(|node| async move {
-        let publisher = node.publisher::<LaserScan>(&p.topic, qos)?;
+        let sender = match output {
+            Output::Scan(lidar) => Sender::Scan(lidar, node.publisher(&p.topic, qos)?),
+            Output::Weights(w, source) => {
+                Sender::Weights(w, source, node.publisher(&p.topic, qos)?)
+            }
+        };
         let mut rate = node.clock().rate(p.rate_hz)?;
         let shutdown = node.shutdown().clone();
+        let what = match &sender {
+            Sender::Scan(lidar, _) => format!("{} beams", lidar.beams),
+            Sender::Weights(w, source, _) => format!("weights {w:?} ({source:?})"),
+        };
         log::info!(
-            "publishing {} beams on {} at {} Hz ({} time, {})",
-            lidar.beams,
-            publisher.topic(),
+            "publishing {what} on {} at {} Hz ({} time, {})",
+            node.resolve_topic(&p.topic),
             p.rate_hz,
             if node.clock().is_simulated() {
                 "simulated"
@@ -123,23 +231,34 @@ fn main() -> anyhow::Result<()> {
             if tick.jumped_back {
                 log::info!("time jumped back to {:.3} s", tick.now.as_secs_f64());
             }
-            let msg = convert::scan_to_msg(&lidar.scan(tick.now));
-            if let Err(e) = publisher.publish(msg).await {
+            let sent = match &sender {
+                Sender::Scan(lidar, publisher) => {
+                    publisher
+                        .publish(convert::scan_to_msg(&lidar.scan(tick.now)))
+                        .await
+                }
+                Sender::Weights(w, source, publisher) => {
+                    // Stamped like the policy's: the (ROS) time the weights answer.
+                    let msg = convert::weights_to_msg(w, *source, tick.now, "", "");
+                    publisher.publish(msg).await
+                }
+            };
+            if let Err(e) = sent {
                 log::warn!("{e}");
                 continue;
             }
             count += 1;
-            log::debug!("published scan {count} stamp {}", tick.now.nanos);
+            log::debug!("published {} {count} stamp {}", p.message, tick.now.nanos);
             if p.max_count > 0 && count >= p.max_count {
                 log::info!(
-                    "published {count} scans, last stamp {}; staying up until shut down",
+                    "published {count} messages, last stamp {}; staying up until shut down",
                     tick.now.nanos
                 );
                 shutdown.wait().await;
                 break;
             }
         }
-        drop(publisher);
+        drop(sender);
         Ok(())
     })
 }
