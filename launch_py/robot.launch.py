@@ -18,7 +18,7 @@ from launch.actions import DeclareLaunchArgument
 from launch.substitutions import LaunchConfiguration
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from swan_launch_common import DEFAULT_BIN_DIR, PARAMS, swan_node  # noqa: E402
+from swan_launch_common import DEFAULT_BIN_DIR, PARAMS, REPO, swan_node  # noqa: E402
 from swan_nuc_stack import lidar_mount_publishers, nuc_arguments, nuc_nodes  # noqa: E402
 
 
@@ -26,10 +26,14 @@ def generate_launch_description():
     args = [
         DeclareLaunchArgument('bin_dir', default_value=DEFAULT_BIN_DIR,
                               description='Folder of the cargo-built Swan binaries'),
+        DeclareLaunchArgument('model_path',
+                              default_value=os.path.join(REPO, 'train', 'models', 'weight_policy.onnx'),
+                              description='The weight policy ONNX model (docs/nodes/weight_policy.md)'),
     ] + nuc_arguments()
     nodes = nuc_nodes() + lidar_mount_publishers() + [
         # The weight policy on the same computer (see orin.launch.py for the split).
-        swan_node('weight_policy', params=['robot.yaml'],
-                  overrides={'use_sim_time': LaunchConfiguration('use_sim_time')}),
+        swan_node('weight_policy', params=['weight_policy.yaml', 'robot.yaml'],
+                  overrides={'use_sim_time': LaunchConfiguration('use_sim_time'),
+                             'model_path': LaunchConfiguration('model_path')}),
     ]
     return LaunchDescription(args + nodes)

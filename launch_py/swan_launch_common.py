@@ -17,8 +17,9 @@ REPO = os.path.abspath(os.path.join(os.path.dirname(__file__), '..'))
 PARAMS = os.path.join(REPO, 'params')
 DEFAULT_BIN_DIR = os.path.join(REPO, 'target', 'release')
 
-# Binaries a launch file may name before they exist (documented in launch_py/README.md).
-PENDING_BINARIES = ('weight_policy',)
+# Binaries a launch file may name before they exist (documented in launch_py/README.md);
+# none now: weight_policy is built (its model file is a launch argument, `model_path`).
+PENDING_BINARIES = ()
 
 
 def swan_node(executable, params=(), overrides=None, remappings=(), name=None):

@@ -6,8 +6,9 @@
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-/// Binaries a launch file may name before they are built (launch_py/README.md lists them).
-const PENDING: &[&str] = &["weight_policy"];
+/// Binaries a launch file may name before they are built (launch_py/README.md lists them);
+/// none at present.
+const PENDING: &[&str] = &[];
 
 fn repo() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
