@@ -25,48 +25,132 @@ fn valid() -> Policy {
     load("planner_valid.onnx").unwrap_or_else(|e| panic!("the valid fixture must load: {e}"))
 }
 
+/// A `<model>.reference.json` as train/export.py writes it (and make_fixtures.py for the
+/// fixture): observations and the action the exporter's framework computed for each.
 #[derive(serde::Deserialize)]
-struct Observation {
-    maps: Vec<f32>,
-    state: Vec<f32>,
+struct Reference {
+    contract: String,
+    controller: String,
+    cases: Vec<ReferenceCase>,
 }
 
 #[derive(serde::Deserialize)]
-struct Reference {
-    observations: Vec<Observation>,
-    actions: Vec<Vec<f64>>,
+struct ReferenceCase {
+    maps: Vec<f32>,
+    state: Vec<f32>,
+    action: Vec<f64>,
+}
+
+/// Runs `model` through ort on every case of `reference`; the largest difference, or why not.
+fn check_reference(model: &Path, reference: &Path, tolerance: f64) -> Result<f64, String> {
+    let text =
+        std::fs::read_to_string(reference).map_err(|e| format!("{}: {e}", reference.display()))?;
+    let r: Reference =
+        serde_json::from_str(&text).map_err(|e| format!("{}: {e}", reference.display()))?;
+    let options = PolicyOptions {
+        expect_controller: None,
+        ..PolicyOptions::default()
+    };
+    let mut p = Policy::load_with(model, None, &options).map_err(|e| e.to_string())?;
+    if r.contract != "1" || r.controller != p.controller().as_str() {
+        return Err(format!(
+            "reference for contract {} / {}, model is {}",
+            r.contract,
+            r.controller,
+            p.controller()
+        ));
+    }
+    if r.cases.len() < 3 {
+        return Err(format!("only {} reference cases", r.cases.len()));
+    }
+    let mut worst: f64 = 0.0;
+    for (k, c) in r.cases.iter().enumerate() {
+        let state: [f32; 5] = c
+            .state
+            .clone()
+            .try_into()
+            .map_err(|_| format!("case {k}: state of {} floats", c.state.len()))?;
+        let out = p
+            .infer(&c.maps, &state)
+            .map_err(|e| format!("case {k}: {e}"))?;
+        if out.action().len() != c.action.len() {
+            return Err(format!(
+                "case {k}: {} outputs, reference {}",
+                out.action().len(),
+                c.action.len()
+            ));
+        }
+        for (i, (got, want)) in out.action().iter().zip(&c.action).enumerate() {
+            let d = (f64::from(*got) - want).abs();
+            worst = worst.max(d);
+            if !(d <= tolerance) {
+                return Err(format!(
+                    "{} case {k} component {i}: ort {got}, reference {want} (tolerance {tolerance})",
+                    model.display()
+                ));
+            }
+        }
+        // Deterministic: the same input gives the same bits.
+        if p.infer(&c.maps, &state).map_err(|e| e.to_string())? != out {
+            return Err(format!("case {k}: two inferences differ"));
+        }
+    }
+    Ok(worst)
 }
 
 #[test]
 fn valid_model_matches_the_independent_reference() {
+    let model = fixture("planner_valid.onnx");
+    // numpy in float64 vs ort in float32 over 50 pooled features: well under 1e-5.
+    let worst = check_reference(&model, &fixture("planner_valid.reference.json"), 1e-5)
+        .unwrap_or_else(|e| panic!("{e}"));
+    println!("fixture vs numpy: max abs diff {worst:.3e}");
     let mut p = valid();
     assert_eq!(p.controller(), Controller::Planner);
-    let text = std::fs::read_to_string(fixture("planner_valid.reference.json")).expect("fixture");
-    let r: Reference = serde_json::from_str(&text).expect("reference json");
-    assert_eq!(r.observations.len(), r.actions.len());
-    assert!(r.observations.len() >= 3);
-    for (o, want) in r.observations.iter().zip(&r.actions) {
-        let state: [f32; 5] = o.state.clone().try_into().expect("5 floats");
-        let out = p.infer(&o.maps, &state).expect("inference");
-        let PolicyOutput::Planner(a) = out else {
-            panic!("a planner model gave {out:?}");
-        };
-        for (i, (got, want)) in a.iter().zip(want).enumerate() {
-            assert!(
-                (f64::from(*got) - want).abs() < 1e-5,
-                "component {i}: ort {got}, numpy {want}"
-            );
-        }
-        // The weights are the one mapping of the action.
-        assert_eq!(
-            out.planner_weights().expect("finite"),
-            PlannerWeights::from_action(&a).expect("finite")
-        );
+    // The weights are the one mapping of the action.
+    let out = p
+        .infer(&vec![0.5; TENSOR_LEN], &[0.1; 5])
+        .expect("inference");
+    let PolicyOutput::Planner(a) = out else {
+        panic!("a planner model gave {out:?}");
+    };
+    assert_eq!(
+        out.planner_weights().expect("finite"),
+        PlannerWeights::from_action(&a).expect("finite")
+    );
+}
+
+/// Every model shipped in `train/models/` (and any listed in `SWAN_POLICY_REFERENCE_MODELS`,
+/// colon-separated) has its `<model>.reference.json` beside it, and ort reproduces the torch
+/// outputs in it within 1e-4.
+#[test]
+fn shipped_models_match_their_torch_reference() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../train/models");
+    let mut models: Vec<PathBuf> = std::fs::read_dir(&dir)
+        .into_iter()
+        .flatten()
+        .flatten()
+        .map(|e| e.path())
+        .filter(|p| p.extension().is_some_and(|e| e == "onnx"))
+        .collect();
+    if let Some(list) = std::env::var_os("SWAN_POLICY_REFERENCE_MODELS") {
+        models.extend(std::env::split_paths(&list));
     }
-    // Deterministic: the same input gives the same bits.
-    let o = &r.observations[0];
-    let s: [f32; 5] = o.state.clone().try_into().expect("5 floats");
-    assert_eq!(p.infer(&o.maps, &s), p.infer(&o.maps, &s));
+    models.sort();
+    for m in &models {
+        let reference = m.with_extension("reference.json");
+        assert!(
+            reference.is_file(),
+            "{} has no {} beside it (train/export.py writes both)",
+            m.display(),
+            reference.display()
+        );
+        let worst = check_reference(m, &reference, 1e-4).unwrap_or_else(|e| panic!("{e}"));
+        println!("{}: ort vs torch max abs diff {worst:.3e}", m.display());
+    }
+    if models.is_empty() {
+        println!("no shipped model in {} yet", dir.display());
+    }
 }
 
 #[test]
