@@ -79,4 +79,7 @@ st_planner:
         goal_change_m: 0.2
         warm_goal_shift_m: 1.0
         brake_decel_mps2: 1.5
+        recovery_after_failures: 5
+        recovery_distance_m: 0.8
+        recovery_speed_mps: 0.3
     use_sim_time: false

@@ -15,7 +15,7 @@ traj_tracker:
       rate_hz: 50.0
       limits:
         max_speed_mps: 1.5
-        min_speed_mps: 0.0
+        min_speed_mps: -0.5
         max_accel_mps2: 1.5
         max_decel_mps2: 2.5
         max_steer_rad: 0.6
@@ -46,7 +46,7 @@ traj_tracker:
         low_speed_lookahead_s: 0.5
         reanchor_lag_m: 0.3
         goal_tolerance_m: 0.1
-        allow_reverse: false
+        allow_reverse: true
       safety:
         footprint:
           front_m: 0.85

@@ -7,6 +7,7 @@
 //! - [`lbfgs`]: L-BFGS with a Lewis-Overton weak-Wolfe line search;
 //! - [`front_end`]: A* on the costmap and the initial time allocation;
 //! - [`planner`]: the replanning step function [`Planner::update`] a node calls per cycle;
+//! - [`recovery`]: the back-out arc for a robot stopped where no forward motion is free;
 //! - [`fields`]: small analytic distance fields for tests, benchmarks and simulation.
 
 pub mod cost;
@@ -16,6 +17,7 @@ pub mod lbfgs;
 pub mod minco;
 pub mod params;
 pub mod planner;
+pub mod recovery;
 pub mod smooth;
 
 pub use cost::{CostTerms, TermMask};

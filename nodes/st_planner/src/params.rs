@@ -185,6 +185,15 @@ pub struct ReplanParams {
     pub warm_goal_shift_m: f64,
     /// Deceleration of the braking trajectory, m/s^2.
     pub brake_decel_mps2: f64,
+    /// Back-out recovery: after this many failed replans in a row against static obstacles
+    /// (the robot at rest, e.g. stopped at a jamb pointing into the wall, where a forward-only
+    /// car has no collision-free way on), the robot reverses along a short arc chosen to turn
+    /// its heading toward the way on, then plans forward again. 0 disables it.
+    pub recovery_after_failures: u32,
+    /// Length of the back-out arc, metres (a half-length arc is tried when it does not fit).
+    pub recovery_distance_m: f64,
+    /// Peak speed while backing out, m/s.
+    pub recovery_speed_mps: f64,
 }
 
 impl Default for ReplanParams {
@@ -200,6 +209,9 @@ impl Default for ReplanParams {
             goal_change_m: 0.2,
             warm_goal_shift_m: 1.0,
             brake_decel_mps2: 1.5,
+            recovery_after_failures: 5,
+            recovery_distance_m: 0.8,
+            recovery_speed_mps: 0.3,
         }
     }
 }
@@ -353,6 +365,7 @@ impl NodeParams for StPlannerParams {
             0.0,
             2.0,
         )?;
+
         let r = &self.replan;
         check_positive("replan.tracking_error_m", r.tracking_error_m)?;
         check_range("replan.period_s", r.period_s, 0.0, 3600.0)?;
@@ -379,6 +392,13 @@ impl NodeParams for StPlannerParams {
         check_positive("replan.goal_change_m", r.goal_change_m)?;
         check_range("replan.warm_goal_shift_m", r.warm_goal_shift_m, 0.0, 100.0)?;
         check_positive("replan.brake_decel_mps2", r.brake_decel_mps2)?;
+        check_range(
+            "replan.recovery_distance_m",
+            r.recovery_distance_m,
+            0.05,
+            5.0,
+        )?;
+        check_range("replan.recovery_speed_mps", r.recovery_speed_mps, 0.01, 2.0)?;
         Ok(())
     }
 }

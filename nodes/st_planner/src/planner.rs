@@ -7,6 +7,7 @@ use crate::front_end::{self, FrontEndError};
 use crate::lbfgs::{self, LbfgsSettings, LbfgsStop};
 use crate::minco::BoundaryState;
 use crate::params::StPlannerParams;
+use crate::recovery;
 use glam::DVec2;
 use swan_common::{
     DistanceField, GridMap, Person, PlannerWeights, PolyPiece, PolyTrajectory, Pose2, Time,
@@ -172,6 +173,8 @@ pub struct PlannerStatus {
     pub dropped_people: usize,
     /// Inputs rejected this cycle (non-finite robot state, goal or weights).
     pub rejected_inputs: u32,
+    /// The output is (or continues) a back-out arc (`replan.recovery_*`): the robot reverses.
+    pub recovering: bool,
 }
 
 impl ReplanReason {
@@ -262,6 +265,9 @@ impl PlannerStatus {
         if self.rejected_inputs > 0 {
             m += &format!(" rejected_inputs={}", self.rejected_inputs);
         }
+        if self.recovering {
+            m += " recovering=back_out";
+        }
         m
     }
 }
@@ -283,6 +289,8 @@ struct Plan {
     waypoints: Vec<DVec2>,
     durations: Vec<f64>,
     braking: bool,
+    /// A back-out arc: driven backwards, its footprint heading opposite to its velocity.
+    reverse: bool,
 }
 
 /// Everything the planner carries between cycles.
@@ -363,6 +371,31 @@ pub fn first_collision(
     people: &[(u64, MovingDisc)],
     field: &dyn DistanceField,
 ) -> Option<Collision> {
+    first_collision_directed(
+        params,
+        trajectory,
+        from_s,
+        people_horizon_s,
+        start_heading,
+        people,
+        field,
+        false,
+    )
+}
+
+/// [`first_collision`] for a trajectory driven forwards or (`reverse`) backwards: backwards,
+/// the body's heading is the velocity's opposite.
+#[allow(clippy::too_many_arguments)]
+pub fn first_collision_directed(
+    params: &StPlannerParams,
+    trajectory: &PolyTrajectory,
+    from_s: f64,
+    people_horizon_s: f64,
+    start_heading: DVec2,
+    people: &[(u64, MovingDisc)],
+    field: &dyn DistanceField,
+    reverse: bool,
+) -> Option<Collision> {
     let fp = FootprintModel::new(params);
     let margin = params.replan.collision_margin_m;
     let dt = params.replan.collision_check_dt_s.max(1e-3);
@@ -379,6 +412,9 @@ pub fn first_collision(
         let speed = st.velocity_mps.length();
         if speed >= params.heading_speed_eps_mps {
             heading = st.velocity_mps / speed;
+            if reverse {
+                heading = -heading;
+            }
         }
         let p = st.position_m;
         let rel = t - from_s;
@@ -553,12 +589,21 @@ impl Planner {
             consecutive_failures: state.consecutive_failures,
             dropped_people: 0,
             rejected_inputs: 0,
+            recovering: false,
         };
         let now = input.now;
 
+        // While backing out, only what concerns the manoeuvre itself ends it early (a
+        // collision ahead, losing track of it); its end (`PlanExhausted`) plans forward again.
+        let backing_out = state.plan.as_ref().is_some_and(|p| p.reverse);
+        status.recovering = backing_out;
         let mut reason: Option<ReplanReason> = None;
         let mut trigger = |r: ReplanReason| {
-            if reason.is_none() {
+            let deferred = matches!(
+                r,
+                ReplanReason::NewWeights | ReplanReason::NewGoal | ReplanReason::Periodic
+            );
+            if reason.is_none() && !(backing_out && deferred) {
                 reason = Some(r);
             }
         };
@@ -645,14 +690,15 @@ impl Planner {
             if !tracking_ok {
                 trigger(ReplanReason::TrackingError);
             }
-            if first_collision(
+            if first_collision_directed(
                 params,
                 &plan.trajectory,
                 rel.max(0.0),
                 params.replan.collision_horizon_s,
                 robot_heading,
                 &people,
-                input.field,
+                plan_field(plan, input.field),
+                plan.reverse,
             )
             .is_some()
             {
@@ -771,6 +817,7 @@ impl Planner {
                 // end moves); a plan to a stand-in for an unreachable goal is redone from the
                 // front end.
                 !p.braking
+                    && !p.reverse
                     && (p.goal.position_m - goal.position_m).length()
                         <= params.replan.warm_goal_shift_m
                     && (p.tail.position_m - p.goal.position_m).length()
@@ -791,8 +838,7 @@ impl Planner {
                     &robot,
                     robot_heading,
                     &people,
-                    input.field,
-                    now,
+                    &input,
                     goal,
                     tail,
                 );
@@ -866,6 +912,7 @@ impl Planner {
                     waypoints: sol.waypoints,
                     durations: sol.durations,
                     braking: false,
+                    reverse: false,
                 });
             }
             Err(failure) => {
@@ -877,8 +924,7 @@ impl Planner {
                     &robot,
                     robot_heading,
                     &people,
-                    input.field,
-                    now,
+                    &input,
                     goal,
                     tail,
                 );
@@ -888,7 +934,8 @@ impl Planner {
         Self::output(state, status)
     }
 
-    /// Keeps the previous plan if it is still collision-free, else brakes.
+    /// Keeps the previous plan if it is still collision-free; else, after
+    /// `replan.recovery_after_failures` static failures in a row at rest, backs out; else brakes.
     #[allow(clippy::too_many_arguments)]
     fn fail(
         params: &StPlannerParams,
@@ -898,29 +945,60 @@ impl Planner {
         robot: &RobotState,
         robot_heading: DVec2,
         people: &[(u64, MovingDisc)],
-        field: &dyn DistanceField,
-        now: Time,
+        input: &PlannerInput<'_>,
         goal: Goal,
         tail: BoundaryState,
     ) -> PlannerOutput {
+        let (field, now) = (input.field, input.now);
         status.failure = Some(failure);
         state.consecutive_failures += 1;
         state.total_failures += 1;
         let keep = state.plan.as_ref().is_some_and(|plan| {
             let rel = secs_between(now, plan.trajectory.start_time).max(0.0);
             rel < plan.trajectory.duration_s()
-                && first_collision(
+                && first_collision_directed(
                     params,
                     &plan.trajectory,
                     rel,
                     params.replan.collision_horizon_s,
                     robot_heading,
                     people,
-                    field,
+                    plan_field(plan, field),
+                    plan.reverse,
                 )
                 .is_none()
         });
-        if keep {
+        // Static failures only: blocked by people, waiting for them to pass is right (and a
+        // plan that wants to reverse is usually a person just ahead).
+        let static_failure = matches!(
+            failure,
+            FailureReason::Unreachable
+                | FailureReason::InCollision {
+                    with_person: None,
+                    ..
+                }
+        );
+        let n = params.replan.recovery_after_failures;
+        let stuck = !keep
+            && n > 0
+            && static_failure
+            && state.consecutive_failures >= n
+            && robot.velocity_mps.length() <= params.replan.goal_speed_tolerance_mps;
+        if stuck && let Some(trajectory) = back_out(params, robot, people, input, &goal) {
+            status.source = PlanSource::Optimised;
+            status.recovering = true;
+            // The forward attempts after the manoeuvre count afresh toward another one.
+            state.consecutive_failures = 0;
+            state.plan = Some(Plan {
+                trajectory,
+                goal,
+                tail,
+                waypoints: Vec::new(),
+                durations: Vec::new(),
+                braking: false,
+                reverse: true,
+            });
+        } else if keep {
             status.source = PlanSource::KeptPrevious;
         } else {
             status.source = PlanSource::Braking;
@@ -931,6 +1009,7 @@ impl Planner {
                 waypoints: Vec::new(),
                 durations: Vec::new(),
                 braking: true,
+                reverse: false,
             });
         }
         status.consecutive_failures = state.consecutive_failures;
@@ -993,6 +1072,134 @@ impl Planner {
             v_end,
             reachable,
         })
+    }
+}
+
+/// The back-out arc for a robot stopped where no forward plan is collision-free: among arcs
+/// of `replan.recovery_distance_m` (or half that) at a few curvatures up to 90 % of the
+/// steering limit, the collision-free one (static obstacles to its end, people over the
+/// check horizon) after which the robot points most nearly at the way on: the front end's
+/// path 1.5 m ahead (the goal itself without a costmap). `None` when every arc collides.
+fn back_out(
+    params: &StPlannerParams,
+    robot: &RobotState,
+    people: &[(u64, MovingDisc)],
+    input: &PlannerInput<'_>,
+    goal: &Goal,
+) -> Option<PolyTrajectory> {
+    let start = robot.pose;
+    let here = start.position();
+    let mut toward = goal.position_m;
+    if let Some(grid) = input.costmap
+        && let Ok(path) = front_end::plan_path(params, grid, here, goal.position_m)
+        && path.points.len() >= 2
+    {
+        let len = front_end::polyline_length(&path.points);
+        toward = front_end::point_at(&path.points, len.min(1.5));
+    }
+    let r = &params.replan;
+    let k_max = 0.9 * params.max_curvature_per_m();
+    let heading = start.heading();
+    let fp = FootprintModel::new(params);
+    let mut best: Option<(f64, PolyTrajectory)> = None;
+    for length in [r.recovery_distance_m, 0.5 * r.recovery_distance_m] {
+        for c in [0.0, 0.5, -0.5, 1.0, -1.0] {
+            let curvature = c * k_max;
+            let end = recovery::back_out_pose(start, curvature, length);
+            let to = toward - end.position();
+            let err = if to.length() > 1e-6 {
+                swan_common::geometry::wrap_angle(to.y.atan2(to.x) - end.yaw_rad).abs()
+            } else {
+                0.0
+            };
+            // A shorter arc only where it points clearly better (it leaves less room).
+            let score = err
+                + if length < r.recovery_distance_m {
+                    0.1
+                } else {
+                    0.0
+                };
+            if best.as_ref().is_some_and(|(b, _)| *b <= score) {
+                continue;
+            }
+            if !backs_out_clear(params, &fp, input.field, start, curvature, length) {
+                continue;
+            }
+            let tr = recovery::back_out_trajectory(
+                start,
+                curvature,
+                length,
+                r.recovery_speed_mps,
+                input.now,
+            );
+            if first_collision_directed(
+                params,
+                &tr,
+                0.0,
+                r.collision_horizon_s,
+                heading,
+                people,
+                &NoObstacles,
+                true,
+            )
+            .is_none()
+            {
+                best = Some((score, tr));
+            }
+        }
+    }
+    best.map(|(_, tr)| tr)
+}
+
+/// Static clearance of the footprint's covering circles at `pose`, metres.
+fn static_clearance(fp: &FootprintModel, field: &dyn DistanceField, pose: Pose2) -> f64 {
+    let (p, h) = (pose.position(), pose.heading());
+    fp.circle_offsets_m
+        .iter()
+        .map(|&o| field.distance_and_gradient(p + o * h).0 - fp.circle_radius_m)
+        .fold(f64::INFINITY, f64::min)
+}
+
+/// Whether backing along the arc keeps clear of static obstacles. The covering circles reach a
+/// few centimetres beyond the body, so a robot stopped close to a jamb may already be "in
+/// collision" by the planner's check (exactly where it gets stuck): backing out is then
+/// allowed as long as it never gets closer than where it starts and ends farther away.
+fn backs_out_clear(
+    params: &StPlannerParams,
+    fp: &FootprintModel,
+    field: &dyn DistanceField,
+    start: Pose2,
+    curvature: f64,
+    length: f64,
+) -> bool {
+    let c0 = static_clearance(fp, field, start);
+    let floor = c0.min(params.replan.collision_margin_m);
+    let steps = ((length / 0.02).ceil() as usize).max(1);
+    let mut c = c0;
+    for k in 1..=steps {
+        let pose = recovery::back_out_pose(start, curvature, length * k as f64 / steps as f64);
+        c = static_clearance(fp, field, pose);
+        if c.is_nan() || c < floor - 1e-9 {
+            return false;
+        }
+    }
+    c >= params.replan.collision_margin_m || c > c0 + 0.02
+}
+
+/// The static field a plan is re-checked against: a back-out arc was checked against it when
+/// made (it may start inside the covering circles' margin, see [`backs_out_clear`], which the
+/// plain check would flag every cycle), so only people are re-checked; the tracker's safety
+/// stop watches the rear scan while it reverses.
+fn plan_field<'a>(plan: &Plan, field: &'a dyn DistanceField) -> &'a dyn DistanceField {
+    if plan.reverse { &NoObstacles } else { field }
+}
+
+/// A field without obstacles: the people-only part of a collision check.
+struct NoObstacles;
+
+impl DistanceField for NoObstacles {
+    fn distance_and_gradient(&self, _: DVec2) -> (f64, DVec2) {
+        (f64::INFINITY, DVec2::ZERO)
     }
 }
 

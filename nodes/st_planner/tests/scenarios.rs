@@ -800,3 +800,124 @@ fn goal_behind_turns_forward() {
         );
     }
 }
+
+/// The scene-3 doorway (1.5 m wide in a 0.3 m wall at x = 0) with the robot stopped before it
+/// at an angle, nose toward the wall above the door: where the DDS closed loop used to stall.
+fn scene3_door() -> World {
+    let field = ShapeField::open()
+        .with_box(DVec2::new(-0.15, 0.75), DVec2::new(0.15, 5.0))
+        .with_box(DVec2::new(-0.15, -5.0), DVec2::new(0.15, -0.75));
+    World::new(field, vec![])
+}
+
+/// Follows the plan perfectly at 10 Hz, forwards or backwards (the body's yaw stays
+/// continuous: a velocity against the heading is reversing). Returns the final state,
+/// the smallest wall clearance seen, whether the goal was reached and how many cycles
+/// reversed.
+fn closed_loop_with_reversing(
+    params: &StPlannerParams,
+    world: &World,
+    mut robot: RobotState,
+    goal: Goal,
+    seconds: f64,
+) -> (RobotState, f64, bool, u32) {
+    let mut state = PlannerState::default();
+    let mut min_wall = f64::INFINITY;
+    let mut reversing = 0;
+    let dt = 0.1;
+    for k in 0..(seconds / dt) as usize {
+        let now = Time::from_secs_f64(k as f64 * dt);
+        let out = Planner::update(params, &mut state, world.input(now, robot, Some(goal)));
+        if out.status.goal_reached {
+            return (robot, min_wall, true, reversing);
+        }
+        reversing += u32::from(out.status.recovering);
+        let tr = out.trajectory.expect("a plan or a braking trajectory");
+        let st = tr.eval(now + dt);
+        let mut yaw = robot.pose.yaw_rad;
+        if st.velocity_mps.length() > 0.05 {
+            let v = st.velocity_mps;
+            let backwards = v.dot(robot.pose.heading()) < 0.0;
+            let along = if backwards { -v } else { v };
+            yaw = along.y.atan2(along.x);
+        }
+        robot = RobotState {
+            pose: Pose2::new(st.position_m.x, st.position_m.y, yaw),
+            velocity_mps: st.velocity_mps,
+            acceleration_mps2: st.acceleration_mps2,
+        };
+        for c in robot_corners(params, &robot.pose) {
+            min_wall = min_wall.min(world.field.distance_and_gradient(c).0);
+        }
+    }
+    (robot, min_wall, false, reversing)
+}
+
+/// 0.8 m before the wall on the door's axis, turned 43 degrees toward the wall above it: the
+/// body clears everything (by 0.17 m), but the covering circles reach the jamb and no forward
+/// arc of a car with a 0.95 m turning radius gets through.
+const DOOR_START: (f64, f64, f64) = (-0.8, 0.0, 0.75);
+
+#[test]
+fn stopped_at_a_door_at_an_angle_backs_out_and_goes_through() {
+    let params = StPlannerParams::default();
+    let world = scene3_door();
+    let goal = Goal::stop_at(DVec2::new(3.0, 0.5));
+    let (x, y, yaw) = DOOR_START;
+    let robot = robot_at(x, y, yaw, 0.0);
+    // The situation: no forward plan from here is collision-free.
+    let mut state = PlannerState::default();
+    let out = Planner::update(
+        &params,
+        &mut state,
+        world.input(Time::ZERO, robot, Some(goal)),
+    );
+    assert!(
+        matches!(
+            out.status.failure,
+            Some(FailureReason::InCollision {
+                with_person: None,
+                ..
+            })
+        ),
+        "{:?}",
+        out.status
+    );
+    let (last, min_wall, reached, reversing) =
+        closed_loop_with_reversing(&params, &world, robot, goal, 40.0);
+    assert!(reached, "goal not reached, robot at {:?}", last.pose);
+    assert!(reversing > 0, "reached without backing out");
+    assert!(
+        min_wall > 0.0,
+        "touched the door frame: clearance {min_wall}"
+    );
+}
+
+#[test]
+fn without_the_back_out_the_robot_stays_stuck_at_the_door() {
+    let mut params = StPlannerParams::default();
+    params.replan.recovery_after_failures = 0;
+    let world = scene3_door();
+    let goal = Goal::stop_at(DVec2::new(3.0, 0.5));
+    let (x, y, yaw) = DOOR_START;
+    let (last, min_wall, reached, reversing) =
+        closed_loop_with_reversing(&params, &world, robot_at(x, y, yaw, 0.0), goal, 20.0);
+    assert!(!reached && reversing == 0, "{:?}", last.pose);
+    assert!(min_wall > 0.0, "clearance {min_wall}");
+    assert!((last.pose.position() - DVec2::new(x, y)).length() < 0.3);
+}
+
+#[test]
+fn no_back_out_while_a_person_blocks_the_way() {
+    // Failures against a person are waited out, not backed away from.
+    let params = StPlannerParams::default();
+    let world = World::new(corridor(), vec![person(1, 0.9, 0.0, 0.0, 0.0)]);
+    let goal = Goal::stop_at(DVec2::new(8.0, 0.0));
+    let mut state = PlannerState::default();
+    let robot = robot_at(0.0, 0.0, 0.0, 0.0);
+    for k in 0..30 {
+        let now = Time::from_secs_f64(k as f64 * 0.1);
+        let out = Planner::update(&params, &mut state, world.input(now, robot, Some(goal)));
+        assert!(!out.status.recovering, "cycle {k}: {:?}", out.status);
+    }
+}

@@ -386,7 +386,16 @@ impl Mpc {
         }
 
         self.fill_cost(params, reference);
-        self.fill_constraints(params, x0, lin_x, lin_u);
+        // Reversing is allowed only where the reference itself reverses (a back-out
+        // manoeuvre), so a forward reference is never "tracked" by backing up a little; the
+        // floor never lies above the command speed already reached (kept feasible).
+        let reverse_ref = reference[..=n].iter().any(|r| r.speed_mps < 0.0);
+        let speed_floor = if reverse_ref {
+            params.limits.min_speed_mps
+        } else {
+            params.limits.min_speed_mps.max(0.0).min(x0[X_CMD_V])
+        };
+        self.fill_constraints(params, x0, lin_x, lin_u, speed_floor);
         self.p_pattern.scatter(&self.p_trip, &mut self.p_nz);
         self.a_pattern.scatter(&self.a_trip, &mut self.a_nz);
 
@@ -484,6 +493,7 @@ impl Mpc {
         x0: &State,
         lin_x: &[State],
         lin_u: &[Input],
+        speed_floor: f64,
     ) {
         let n = self.n;
         let mut t = 0;
@@ -538,7 +548,7 @@ impl Mpc {
             self.b[r0 + 2] = bnd.turn_rate.1;
             self.b[r0 + 3] = -bnd.turn_rate.0;
             self.b[r0 + 4] = bnd.speed.1;
-            self.b[r0 + 5] = -bnd.speed.0;
+            self.b[r0 + 5] = -bnd.speed.0.max(speed_floor);
             self.b[r0 + 6] = bnd.turn.1;
             self.b[r0 + 7] = -bnd.turn.0;
         }

@@ -44,7 +44,9 @@ impl Default for LimitParams {
     fn default() -> Self {
         Self {
             max_speed_mps: 1.5,
-            min_speed_mps: 0.0,
+            // The planner's back-out manoeuvre reverses at 0.3 m/s; the MPC reverses only
+            // where the reference does (a forward reference keeps a floor of 0).
+            min_speed_mps: -0.5,
             max_accel_mps2: 1.5,
             max_decel_mps2: 2.5,
             max_steer_rad: 0.6,
@@ -164,7 +166,7 @@ impl Default for ReferenceParams {
             low_speed_lookahead_s: 0.5,
             reanchor_lag_m: 0.3,
             goal_tolerance_m: 0.1,
-            allow_reverse: false,
+            allow_reverse: true,
         }
     }
 }
@@ -441,6 +443,7 @@ mod tests {
 
         let mut p = TrajTrackerParams::default();
         p.reference.allow_reverse = true;
+        p.limits.min_speed_mps = 0.0;
         assert_eq!(
             p.validate()
                 .expect_err("reverse without negative speeds")
