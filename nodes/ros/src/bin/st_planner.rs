@@ -851,6 +851,7 @@ impl NodeState {
             consecutive_failures: 0,
             dropped_people: 0,
             rejected_inputs: 0,
+            recovering: false,
         }
     }
 
