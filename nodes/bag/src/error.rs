@@ -27,9 +27,9 @@ pub enum BagError {
     },
     #[error("{path} already exists; a bag is never written over an existing path")]
     AlreadyExists { path: PathBuf },
-    #[error("{path}: db3 storage not supported (only rosbag2 MCAP storage is read)")]
-    Db3NotSupported { path: PathBuf },
-    #[error("{path}: storage identifier {identifier:?} not supported (expected \"mcap\")")]
+    #[error(
+        "{path}: storage identifier {identifier:?} not supported (expected \"mcap\" or \"sqlite3\")"
+    )]
     UnsupportedStorage { path: PathBuf, identifier: String },
     #[error(
         "{path}: rosbag2 compression mode {mode:?} format {format:?} not supported \

@@ -66,7 +66,7 @@ impl BagReader {
         BagInfo {
             size_bytes: files.iter().map(|(_, s)| s).sum(),
             files: files.into_iter().map(|(p, _)| p).collect(),
-            storage_identifier: "mcap".into(),
+            storage_identifier: self.storage_identifier().into(),
             ros_distro: self
                 .metadata()
                 .map(|m| m.ros_distro.clone())

@@ -3,12 +3,14 @@
 //!
 //! - [`BagWriter`]: a bag directory (`metadata.yaml`, `<name>_<n>.mcap`), `ros2` profile,
 //!   `ros2msg` schemas, CDR, QoS metadata, zstd chunks, size/duration splits, crash-safe.
-//! - [`BagReader`]: bag directories (rosbag2, `rosbags`, this crate) or bare `.mcap` files,
+//! - [`BagReader`]: bag directories (rosbag2, `rosbags`, this crate; MCAP or SQLite `.db3`
+//!   storage) or bare `.mcap`/`.db3` files,
 //!   in log-time order across split files, with topic and time filters; damaged files are
 //!   read as far as they go and what was skipped is listed in a [`ReadReport`].
 //! - [`BagInfo`]: what `ros2 bag info` shows.
 //! - [`recover`]: rewrites a damaged bag (e.g. cut by power loss) into a clean one.
 
+mod db3;
 mod error;
 mod info;
 mod mcap_file;

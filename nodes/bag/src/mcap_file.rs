@@ -62,6 +62,9 @@ pub(crate) enum BlockKind {
     Chunk { offset: u64, len: u64 },
     /// Messages outside chunks, in the byte range `[start, end)` of whole records.
     Loose { start: u64, end: u64 },
+    /// Rows of a `.db3` file's `messages` table, `(timestamp, id)` from `from` to `to`
+    /// inclusive.
+    Db3 { from: (i64, i64), to: (i64, i64) },
 }
 
 #[derive(Debug, Clone)]
@@ -97,6 +100,8 @@ pub(crate) struct McapFile {
     schemas: HashMap<u16, parse::SchemaRecord>,
     /// Chunks already found bad while scanning: skipped (and not reported again) on read.
     bad_chunks: std::collections::HashSet<u64>,
+    /// The database, for a rosbag2 SQLite file (`.db3`) read through the same interface.
+    db3: Option<crate::db3::Db3>,
 }
 
 /// What a file's summary section offers.
@@ -114,7 +119,8 @@ enum Summary {
 #[derive(Debug)]
 pub(crate) enum OpenFailure {
     Io(std::io::Error),
-    Sqlite,
+    /// An SQLite file that is not a readable rosbag2 bag, and why.
+    Db3(String),
     NotMcap(String),
 }
 
@@ -135,7 +141,23 @@ impl McapFile {
         let size = file.metadata().map_err(OpenFailure::Io)?.len();
         let head = read_at(&file, 0, size.min(16)).map_err(OpenFailure::Io)?;
         if head.as_slice() == parse::SQLITE_MAGIC {
-            return Err(OpenFailure::Sqlite);
+            let (db, index) = crate::db3::Db3::open(path).map_err(OpenFailure::Db3)?;
+            return Ok(Self {
+                path: path.to_path_buf(),
+                file,
+                size,
+                // The counts come from the table itself: a full read must find them all.
+                has_summary: true,
+                channels: index.channels,
+                blocks: index.blocks,
+                counts: index.counts,
+                start: index.start,
+                end: index.end,
+                options,
+                schemas: HashMap::new(),
+                bad_chunks: Default::default(),
+                db3: Some(db),
+            });
         }
         if head.get(..8) != Some(MAGIC.as_slice()) {
             return Err(OpenFailure::NotMcap(format!(
@@ -156,6 +178,7 @@ impl McapFile {
             options,
             schemas: HashMap::new(),
             bad_chunks: Default::default(),
+            db3: None,
         };
         match f.read_summary() {
             Ok(Summary::Indexed) => f.has_summary = true,
@@ -174,6 +197,11 @@ impl McapFile {
             }
         }
         Ok(f)
+    }
+
+    /// Whether this is a rosbag2 SQLite file rather than MCAP.
+    pub(crate) fn is_db3(&self) -> bool {
+        self.db3.is_some()
     }
 
     fn reset_index(&mut self) {
@@ -558,6 +586,13 @@ impl McapFile {
                 let data = read_at(&self.file, start, end - start).ok()?;
                 Some(self.decode_records(data, start, report))
             }
+            BlockKind::Db3 { from, to } => match self.db3.as_ref()?.load(from, to) {
+                Ok(b) => Some(b),
+                Err(reason) => {
+                    report.push(&self.path, 0, 0, IssueKind::Db3Unreadable { reason });
+                    None
+                }
+            },
         }
     }
 

@@ -137,17 +137,15 @@ impl BagReader {
         let (metadata, paths) = if kind.is_dir() {
             Self::find_files(&path, &mut report)?
         } else {
-            if path.extension().is_some_and(|e| e == "db3") {
-                return Err(BagError::Db3NotSupported { path });
-            }
             (None, vec![path.clone()])
         };
         let mut files = Vec::new();
         for p in &paths {
             match McapFile::open(p, options, &mut report) {
                 Ok(f) => files.push(f),
-                Err(OpenFailure::Sqlite) => {
-                    return Err(BagError::Db3NotSupported { path: p.clone() });
+                Err(OpenFailure::Db3(reason)) => {
+                    let size = std::fs::metadata(p).map(|m| m.len()).unwrap_or(0);
+                    report.push(p, 0, size, IssueKind::Db3Unreadable { reason })
                 }
                 Err(OpenFailure::Io(e)) if e.kind() == std::io::ErrorKind::NotFound => {
                     report.push(p, 0, 0, IssueKind::MissingFile)
@@ -169,7 +167,10 @@ impl BagReader {
         if files.is_empty() {
             return Err(BagError::NotABag {
                 path,
-                reason: format!("no readable MCAP file: {}", report.to_string().trim_end()),
+                reason: format!(
+                    "no readable storage file (MCAP or SQLite): {}",
+                    report.to_string().trim_end()
+                ),
             });
         }
         Ok(Self {
@@ -207,8 +208,7 @@ impl BagReader {
         };
         if let Some(m) = &metadata {
             match m.storage_identifier.as_str() {
-                "mcap" => {}
-                "sqlite3" => return Err(BagError::Db3NotSupported { path: dir.into() }),
+                "mcap" | "sqlite3" => {}
                 other => {
                     return Err(BagError::UnsupportedStorage {
                         path: dir.into(),
@@ -240,22 +240,16 @@ impl BagReader {
         }
         let entries = std::fs::read_dir(dir).map_err(BagError::io(dir))?;
         let mut mcaps = Vec::new();
-        let mut db3 = false;
         for e in entries.flatten() {
             let p = e.path();
-            match p.extension().and_then(|e| e.to_str()) {
-                Some("mcap") => mcaps.push(p),
-                Some("db3") => db3 = true,
-                _ => {}
+            if matches!(p.extension().and_then(|e| e.to_str()), Some("mcap" | "db3")) {
+                mcaps.push(p);
             }
         }
         if mcaps.is_empty() {
-            if db3 {
-                return Err(BagError::Db3NotSupported { path: dir.into() });
-            }
             return Err(BagError::NotABag {
                 path: dir.into(),
-                reason: "no metadata.yaml and no .mcap file".into(),
+                reason: "no metadata.yaml and no .mcap or .db3 file".into(),
             });
         }
         mcaps.sort_by_key(|p| split_index(p));
@@ -283,6 +277,16 @@ impl BagReader {
             .iter()
             .map(|f| (f.path.clone(), f.size))
             .collect()
+    }
+
+    /// rosbag2's storage identifier for the files: `sqlite3` when every file is a `.db3`
+    /// database, else `mcap`.
+    pub fn storage_identifier(&self) -> &'static str {
+        if self.files.iter().all(McapFile::is_db3) {
+            "sqlite3"
+        } else {
+            "mcap"
+        }
     }
 
     /// The bag's connections, one per topic and type, in order of first appearance.

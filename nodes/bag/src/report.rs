@@ -15,6 +15,10 @@ pub enum IssueKind {
     MissingFile,
     #[error("not an MCAP file ({reason})")]
     NotMcap { reason: String },
+    /// An SQLite (`.db3`) file that is not a readable rosbag2 bag, or a block of it that
+    /// could not be read.
+    #[error("rosbag2 SQLite file unreadable ({reason})")]
+    Db3Unreadable { reason: String },
     #[error("no summary section (file not closed: recording interrupted?); file was scanned")]
     NoSummary,
     #[error("summary section unreadable ({reason}); file was scanned")]

@@ -152,14 +152,22 @@ fn bags_written_here_read_by_rosbags_and_mcap_ros2() {
 #[test]
 fn reads_bags_written_by_rosbags() {
     let tmp = tempfile::tempdir().expect("tmp");
-    for zstd in [false, true] {
-        let dir = tmp.path().join(if zstd { "zstd" } else { "plain" });
-        let mut args = vec!["write", dir.to_str().expect("utf8"), "mcap"];
+    // MCAP plain and zstd, and rosbag2's SQLite storage (schema version 9).
+    for (storage, zstd) in [("mcap", false), ("mcap", true), ("sqlite3", false)] {
+        let dir = tmp
+            .path()
+            .join(format!("{storage}_{}", if zstd { "zstd" } else { "plain" }));
+        let mut args = vec!["write", dir.to_str().expect("utf8"), storage];
         if zstd {
             args.push("zstd");
         }
         interop(&args);
         let mut r = BagReader::open(&dir).expect("open rosbags bag");
+        let is_db3 = r
+            .files()
+            .iter()
+            .all(|(p, _)| p.extension().is_some_and(|e| e == "db3"));
+        assert_eq!(is_db3, storage == "sqlite3", "{:?}", r.files());
         assert!(r.report().is_clean(), "{}", r.report());
         let info = r.info();
         assert_eq!(info.message_count, 55, "{info}");
@@ -196,30 +204,92 @@ fn reads_bags_written_by_rosbags() {
             .expect("scan")
             .connection;
         assert_eq!(scan_conn.qos(), vec![QosProfile::sensor_data()]);
+        assert!(
+            scan_conn.definition.contains("float32[] ranges"),
+            "{storage}: {}",
+            scan_conn.definition
+        );
+        // A window and a topic filter select the same messages as in MCAP.
+        let t5 = scan_time(5);
+        let t9 = scan_time(9);
+        let windowed: Vec<_> = r
+            .messages(&Filter::all().topics(["/scan"]).window(Some(t5), Some(t9)))
+            .collect();
+        assert_eq!(windowed.len(), 5, "{storage}");
+        assert_eq!(windowed[0].log_time, t5);
     }
 }
 
+/// A `.db3` file alone (no metadata.yaml) reads like the bag; damaged or foreign SQLite files
+/// are a clear error naming what is wrong, never a panic.
 #[test]
-fn db3_bags_are_a_clear_error() {
+fn db3_files_and_bad_db3_input() {
     let tmp = tempfile::tempdir().expect("tmp");
     let dir = tmp.path().join("db3");
     interop(&["write", dir.to_str().expect("utf8"), "sqlite3"]);
-    let err = BagReader::open(&dir).expect_err("db3 is not supported");
-    assert!(matches!(err, BagError::Db3NotSupported { .. }), "{err}");
-    assert!(
-        err.to_string().contains("db3 storage not supported"),
-        "{err}"
-    );
     let db3 = std::fs::read_dir(&dir)
         .expect("ls")
         .flatten()
         .map(|e| e.path())
         .find(|p| p.extension().is_some_and(|e| e == "db3"))
         .expect("a .db3 file");
-    assert!(matches!(
-        BagReader::open(&db3),
-        Err(BagError::Db3NotSupported { .. })
-    ));
+    let mut bare = BagReader::open(&db3).expect("a bare .db3 file");
+    assert_eq!(bare.messages(&Filter::all()).count(), 55);
+
+    let not_a_bag = |p: &std::path::Path, want: &str| match BagReader::open(p) {
+        Err(BagError::NotABag { reason, .. }) => {
+            assert!(reason.contains(want), "{}: {reason}", p.display())
+        }
+        other => panic!("{}: expected NotABag, got {other:?}", p.display()),
+    };
+    // An SQLite database of something else.
+    let foreign = tmp.path().join("foreign.db3");
+    {
+        let db = rusqlite::Connection::open(&foreign).expect("create");
+        db.execute_batch("CREATE TABLE topics (id INTEGER PRIMARY KEY, name TEXT);")
+            .expect("schema");
+    }
+    not_a_bag(&foreign, "table `topics` has no column `type`");
+    let no_messages = tmp.path().join("no_messages.db3");
+    {
+        let db = rusqlite::Connection::open(&no_messages).expect("create");
+        db.execute_batch(
+            "CREATE TABLE topics (id INTEGER PRIMARY KEY, name TEXT, type TEXT, \
+             serialization_format TEXT);",
+        )
+        .expect("schema");
+    }
+    not_a_bag(&no_messages, "no `messages` table");
+
+    // Damaged: every page after the first overwritten, and the file cut in half. Either the
+    // open fails naming SQLite, or what could not be read is in the report.
+    let bytes = std::fs::read(&db3).expect("read");
+    let mut garbage = bytes.clone();
+    for (i, b) in garbage.iter_mut().enumerate().skip(4096) {
+        *b = (i * 7 + 13) as u8;
+    }
+    for (name, data) in [
+        ("garbage", garbage),
+        ("cut", bytes[..bytes.len() / 2].to_vec()),
+    ] {
+        let p = tmp.path().join(format!("{name}.db3"));
+        std::fs::write(&p, data).expect("write");
+        match BagReader::open(&p) {
+            Err(BagError::NotABag { reason, .. }) => {
+                assert!(reason.contains("SQLite"), "{name}: {reason}")
+            }
+            Err(e) => panic!("{name}: unexpected error {e}"),
+            Ok(mut r) => {
+                let open_clean = r.report().is_clean();
+                let mut m = r.messages(&Filter::all());
+                let n = m.by_ref().count();
+                assert!(
+                    !(open_clean && m.report().is_clean() && n == 55),
+                    "{name}: damage went unnoticed"
+                );
+            }
+        }
+    }
 }
 
 /// A recording cut by power loss has no summary, which rosbags cannot read; after
