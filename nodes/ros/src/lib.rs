@@ -32,10 +32,12 @@
 //! }
 //! ```
 
+pub mod bag_replay;
 pub mod clock;
 pub mod config;
 pub mod convert;
 pub mod init;
+pub mod known_types;
 pub mod logger;
 pub mod node;
 pub mod qos;

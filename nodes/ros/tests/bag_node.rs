@@ -36,6 +36,11 @@ const CASES: &[Case] = &[
         needs_python: false,
     },
     Case {
+        name: "replay_db3_written_by_rosbags_matches_mcap",
+        run: replay_db3_written_by_rosbags_matches_mcap,
+        needs_python: true,
+    },
+    Case {
         name: "bad_input_reads_what_it_can",
         run: bad_input_reads_what_it_can,
         needs_python: false,
@@ -525,14 +530,21 @@ fn replay_is_deterministic_and_matches_expected() -> CaseResult {
             .map(|n| n.to_string_lossy().into_owned())
             .unwrap_or_default();
         let mut outputs = Vec::new();
-        for k in 0..2 {
+        // Pipelined (the default) then on one thread: the same bytes either way.
+        for (k, extra) in [[].as_slice(), ["--sequential"].as_slice()]
+            .into_iter()
+            .enumerate()
+        {
             let out = dir.join(format!("{name}_{k}"));
-            let (ok, stdout, stderr) = run_bag(&[
-                "replay",
-                &bag.to_string_lossy(),
-                "-o",
-                &out.to_string_lossy(),
-            ])?;
+            let mut args = vec![
+                "replay".to_owned(),
+                bag.to_string_lossy().into_owned(),
+                "-o".to_owned(),
+                out.to_string_lossy().into_owned(),
+            ];
+            args.extend(extra.iter().map(|s| (*s).to_owned()));
+            let args: Vec<&str> = args.iter().map(String::as_str).collect();
+            let (ok, stdout, stderr) = run_bag(&args)?;
             if !ok {
                 return Err(format!("replay of {name} failed:\n{stderr}"));
             }
@@ -540,7 +552,7 @@ fn replay_is_deterministic_and_matches_expected() -> CaseResult {
         }
         if outputs[0].1 != outputs[1].1 {
             return Err(format!(
-                "{name}: two replays differ:\n{}\n---\n{}",
+                "{name}: pipelined and sequential replays differ:\n{}\n---\n{}",
                 outputs[0].1, outputs[1].1
             ));
         }
@@ -572,6 +584,51 @@ fn replay_is_deterministic_and_matches_expected() -> CaseResult {
             if !a.iter().any(|(t, _, _)| t == topic) {
                 return Err(format!("{name}: no {topic} in the replay output"));
             }
+        }
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+    Ok(())
+}
+
+/// A sample bag copied by Python `rosbags` into rosbag2's SQLite storage (`bags/to_db3.py`,
+/// schema versions 8 and 9): `info` names the storage and counts every input, and the replay
+/// prints the same counts and digest as from the MCAP original (SQLite keeps no publish time,
+/// which the outputs do not use).
+fn replay_db3_written_by_rosbags_matches_mcap() -> CaseResult {
+    let dir = scratch("db3")?;
+    let (bag, _) = sample_bags()?.remove(0);
+    let replay = |b: &Path, out: &Path| -> Result<String, String> {
+        let (ok, stdout, stderr) =
+            run_bag(&["replay", &b.to_string_lossy(), "-o", &out.to_string_lossy()])?;
+        if !ok {
+            return Err(format!("replay of {} failed:\n{stderr}", b.display()));
+        }
+        Ok(stdout)
+    };
+    let want = replay(&bag, &dir.join("mcap_out"))?;
+    for version in ["8", "9"] {
+        let db3 = dir.join(format!("db3_v{version}"));
+        let out = Command::new(python())
+            .arg(repo_root().join("bags/to_db3.py"))
+            .args([bag.as_os_str(), db3.as_os_str()])
+            .arg(version)
+            .output()
+            .map_err(|e| format!("cannot run python: {e}"))?;
+        if !out.status.success() {
+            return Err(format!(
+                "to_db3.py failed: {}",
+                String::from_utf8_lossy(&out.stderr)
+            ));
+        }
+        let (ok, info, stderr) = run_bag(&["info", &db3.to_string_lossy()])?;
+        if !ok || !info.contains("Storage id:        sqlite3") || !info.contains(".db3") {
+            return Err(format!("info of the db3 bag: ok={ok}\n{info}\n{stderr}"));
+        }
+        let got = replay(&db3, &dir.join(format!("db3_v{version}_out")))?;
+        if got != want {
+            return Err(format!(
+                "v{version}: replay from db3 differs from MCAP:\n--- db3\n{got}--- mcap\n{want}"
+            ));
         }
     }
     let _ = std::fs::remove_dir_all(&dir);

@@ -6,7 +6,7 @@
 //! swan-bag play BAG [--rate R] [--start-offset S] [--duration S] [--topics T...]
 //!               [--remap FROM:=TO ...] [--loop] [--clock] [--fast]
 //! swan-bag info BAG
-//! swan-bag replay BAG -o OUT [--params FILE...]
+//! swan-bag replay BAG -o OUT [--params FILE...] [--sequential]
 //! ```
 //! ROS arguments go after `--ros-args` as for every node (`-p use_sim_time:=true`). The
 //! `swan` command dispatches `swan bag ARGS` here. See `docs/nodes/bag.md`.
@@ -14,18 +14,18 @@
 use anyhow::{Context as _, bail};
 use futures::future::BoxFuture;
 use serde::{Deserialize, Serialize};
-use std::collections::{BTreeMap, HashMap, VecDeque};
-use std::path::{Path, PathBuf};
+use std::collections::HashMap;
+use std::path::PathBuf;
 use std::sync::mpsc;
 use std::time::{Duration, Instant};
 use swan_bag::qos::{Durability, Reliability};
 use swan_bag::{
     BagReader, BagWriter, ChunkCompression, Filter, QosProfile, TopicId, TopicSpec, WriterOptions,
 };
+use swan_common::Time;
 use swan_common::params::{NodeParams, Violation};
-use swan_common::{DVec2, Pose2, Time};
 use swan_msgs::RosMessage;
-use swan_ros::{Node, Qos, convert};
+use swan_ros::{Node, Qos, bag_replay, convert};
 
 /// How long `play --wait-for-subscribers` waits for every played topic to be subscribed.
 const WAIT_FOR_SUBSCRIBERS: Duration = Duration::from_secs(60);
@@ -34,7 +34,7 @@ const USAGE: &str = "usage:
   swan-bag record [-o DIR] [--topics T[:TYPE]...|--all] [--max-bag-size BYTES] [--max-bag-duration S] [--compression zstd|none]
   swan-bag play BAG [--rate R] [--start-offset S] [--duration S] [--topics T...] [--remap FROM:=TO ...] [--loop] [--clock] [--fast] [--delay S] [--wait-for-subscribers]
   swan-bag info BAG
-  swan-bag replay BAG -o OUT [--params FILE...]";
+  swan-bag replay BAG -o OUT [--params FILE...] [--sequential]";
 
 /// The node's own params (the commands take options on the command line).
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
@@ -213,23 +213,8 @@ macro_rules! known_types {
     };
 }
 
-known_types! {
-    swan_msgs::sensor_msgs::LaserScan => "sensor_msgs/LaserScan",
-    swan_msgs::swan_msgs::PlannerWeights => "swan_msgs/PlannerWeights",
-    swan_msgs::swan_msgs::PolyTrajectory => "swan_msgs/PolyTrajectory",
-    swan_msgs::swan_msgs::PlannerStatus => "swan_msgs/PlannerStatus",
-    swan_msgs::swan_msgs::EpisodeEvent => "swan_msgs/EpisodeEvent",
-    swan_msgs::rosgraph_msgs::Clock => "rosgraph_msgs/Clock",
-    swan_msgs::geometry_msgs::Twist => "geometry_msgs/Twist",
-    swan_msgs::geometry_msgs::TwistStamped => "geometry_msgs/TwistStamped",
-    swan_msgs::geometry_msgs::PoseStamped => "geometry_msgs/PoseStamped",
-    swan_msgs::nav_msgs::Odometry => "nav_msgs/Odometry",
-    swan_msgs::nav_msgs::Path => "nav_msgs/Path",
-    swan_msgs::nav_msgs::OccupancyGrid => "nav_msgs/OccupancyGrid",
-    swan_msgs::tf2_msgs::TFMessage => "tf2_msgs/TFMessage",
-    swan_msgs::people_msgs::People => "people_msgs/People",
-    swan_msgs::visualization_msgs::MarkerArray => "visualization_msgs/MarkerArray",
-}
+// The one list of types known by name, shared with the other tools.
+swan_ros::for_known_types!(known_types);
 
 // ---------------------------------------------------------------------------------------------
 // Small option parsing helpers
@@ -695,440 +680,11 @@ fn play(ctx: swan_ros::NodeContext, args: &[String]) -> anyhow::Result<()> {
 // ---------------------------------------------------------------------------------------------
 // replay (in-process, no DDS)
 
-mod replay_core {
-    use super::*;
-    use swan_bag::Message;
-    use swan_leg_tracker::LegTrackerParams;
-    use swan_local_maps::{LocalMapsInput, LocalMapsParams, LocalMapsState, ScanInput};
-    use swan_st_planner::{
-        Goal, PlanSource, Planner, PlannerInput, PlannerState, ReplanReason, RobotState,
-        StPlannerParams,
-    };
-
-    pub const INPUTS: &[&str] = &[
-        "/scan_front",
-        "/scan_rear",
-        "/odom",
-        "/tf",
-        "/tf_static",
-        "/goal_pose",
-    ];
-    pub const OUTPUTS: &[&str] = &[
-        "/people",
-        "/local_costmap",
-        "/weight_policy/static_map",
-        "/weight_policy/people_map",
-        "/st_planner/trajectory",
-        "/st_planner/status",
-    ];
-
-    pub struct Params {
-        pub leg: LegTrackerParams,
-        pub maps: LocalMapsParams,
-        pub planner: StPlannerParams,
-    }
-
-    pub fn load_params(files: &[PathBuf]) -> anyhow::Result<Params> {
-        let leg = swan_common::params::load::<LegTrackerParams>("leg_tracker", "/", files, &[])?;
-        let maps = swan_common::params::load::<LocalMapsParams>("local_maps", "/", files, &[])?;
-        let planner = swan_common::params::load::<StPlannerParams>("st_planner", "/", files, &[])?;
-        Ok(Params {
-            leg: leg.params,
-            maps: maps.params,
-            planner: planner.params,
-        })
-    }
-
-    #[derive(Default, Debug)]
-    pub struct Counts {
-        pub inputs: BTreeMap<String, u64>,
-        pub outputs: BTreeMap<String, u64>,
-        pub rejected: BTreeMap<String, u64>,
-        /// FNV-1a 64 over every output message (topic, log time, CDR bytes) in order.
-        pub digest: u64,
-    }
-
-    fn fnv(mut h: u64, bytes: &[u8]) -> u64 {
-        for b in bytes {
-            h ^= u64::from(*b);
-            h = h.wrapping_mul(0x0000_0100_0000_01b3);
-        }
-        h
-    }
-
-    struct Out {
-        writer: BagWriter,
-        ids: HashMap<String, TopicId>,
-        counts: Counts,
-    }
-
-    impl Out {
-        fn put<M: RosMessage>(&mut self, topic: &str, t: Time, msg: &M) -> anyhow::Result<()> {
-            let cdr = swan_msgs::try_encode(msg)?;
-            let id = match self.ids.get(topic) {
-                Some(id) => *id,
-                None => {
-                    let id = self.writer.add_topic(TopicSpec::for_message::<M>(
-                        topic,
-                        vec![QosProfile::reliable()],
-                    ))?;
-                    self.ids.insert(topic.to_owned(), id);
-                    id
-                }
-            };
-            self.writer.write_raw(id, t, t, &cdr)?;
-            *self.counts.outputs.entry(topic.to_owned()).or_default() += 1;
-            let mut h = fnv(self.counts.digest, topic.as_bytes());
-            h = fnv(h, &t.nanos.to_le_bytes());
-            self.counts.digest = fnv(h, &cdr);
-            Ok(())
-        }
-
-        fn input(&mut self, m: &Message) -> anyhow::Result<()> {
-            let id = match self.ids.get(m.topic()) {
-                Some(id) => *id,
-                None => {
-                    let c = &m.connection;
-                    let id = self.writer.add_topic(TopicSpec {
-                        name: c.topic.clone(),
-                        type_name: c.type_name.clone(),
-                        definition: c.definition.clone(),
-                        qos: c.qos(),
-                        type_description_hash: c.type_description_hash.clone(),
-                    })?;
-                    self.ids.insert(c.topic.clone(), id);
-                    id
-                }
-            };
-            self.writer
-                .write_raw(id, m.log_time, m.publish_time, m.data())?;
-            *self.counts.inputs.entry(m.topic().to_owned()).or_default() += 1;
-            Ok(())
-        }
-
-        fn reject(&mut self, topic: &str, why: impl std::fmt::Display) {
-            let n = self.counts.rejected.entry(topic.to_owned()).or_default();
-            *n += 1;
-            if *n <= 5 {
-                log::warn!("{topic}: {why} (left out)");
-            }
-        }
-    }
-
-    /// Odometry history for poses at scan stamps (linear interpolation, held at the ends).
-    #[derive(Default)]
-    struct OdomHistory {
-        samples: VecDeque<(Time, Pose2, DVec2)>,
-    }
-
-    impl OdomHistory {
-        fn push(&mut self, t: Time, pose: Pose2, vel_odom: DVec2) {
-            if self.samples.back().is_some_and(|(b, _, _)| t < *b) {
-                self.samples.clear(); // time went back: bag looped
-            }
-            self.samples.push_back((t, pose, vel_odom));
-            while self.samples.len() > 500 {
-                self.samples.pop_front();
-            }
-        }
-
-        fn at(&self, t: Time) -> Option<Pose2> {
-            let i = self.samples.partition_point(|(s, _, _)| *s <= t);
-            match (
-                i.checked_sub(1).and_then(|j| self.samples.get(j)),
-                self.samples.get(i),
-            ) {
-                (Some(a), Some(b)) => {
-                    let span = b.0.secs_since(a.0);
-                    let f = if span > 0.0 {
-                        t.secs_since(a.0) / span
-                    } else {
-                        0.0
-                    };
-                    let dyaw = swan_common::wrap_angle(b.1.yaw_rad - a.1.yaw_rad);
-                    Some(Pose2::new(
-                        a.1.x_m + f * (b.1.x_m - a.1.x_m),
-                        a.1.y_m + f * (b.1.y_m - a.1.y_m),
-                        swan_common::wrap_angle(a.1.yaw_rad + f * dyaw),
-                    ))
-                }
-                (Some(a), None) => Some(a.1),
-                (None, Some(b)) => Some(b.1),
-                (None, None) => None,
-            }
-        }
-
-        fn robot_state(&self) -> Option<RobotState> {
-            let n = self.samples.len();
-            let last = self.samples.back()?;
-            let acc = match n.checked_sub(2).and_then(|i| self.samples.get(i)) {
-                Some(prev) if last.0.secs_since(prev.0) > 1e-6 => {
-                    (last.2 - prev.2) / last.0.secs_since(prev.0)
-                }
-                _ => DVec2::ZERO,
-            };
-            Some(RobotState {
-                pose: last.1,
-                velocity_mps: last.2,
-                acceleration_mps2: acc,
-            })
-        }
-    }
-
-    fn reason_code(r: Option<ReplanReason>) -> u8 {
-        use swan_msgs::swan_msgs::PlannerStatus as S;
-        match r {
-            Some(ReplanReason::NewWeights) => S::NEW_WEIGHTS,
-            Some(ReplanReason::PredictedCollision) => S::PREDICTED_COLLISION,
-            Some(ReplanReason::Initial | ReplanReason::NewGoal) => S::NEW_GOAL,
-            Some(ReplanReason::TrackingError) => S::TRACKING_ERROR,
-            Some(ReplanReason::PlanExhausted) => S::PLAN_EXHAUSTED,
-            Some(ReplanReason::Periodic) | None => S::PERIODIC,
-        }
-    }
-
-    /// Feeds the bag through the cores, writes inputs and outputs to `out`.
-    pub fn run(bag: &Path, out_dir: &Path, p: &Params) -> anyhow::Result<Counts> {
-        let mut reader =
-            BagReader::open(bag).with_context(|| format!("opening {}", bag.display()))?;
-        print_report(&format!("{}", bag.display()), reader.report());
-        let writer = BagWriter::create(
-            out_dir,
-            WriterOptions {
-                sync_chunks: false,
-                ..WriterOptions::default()
-            },
-        )
-        .with_context(|| format!("creating {}", out_dir.display()))?;
-        let mut out = Out {
-            writer,
-            ids: HashMap::new(),
-            counts: Counts::default(),
-        };
-        let mut leg = swan_leg_tracker::State::new(&p.leg)?;
-        let mut maps = LocalMapsState::new(&p.maps);
-        let mut planner = PlannerState::from_params(&p.planner);
-        let mut tf = swan_common::TfTree::new(10.0, 0.5);
-        let mut mounts: HashMap<String, Pose2> = HashMap::new();
-        let mut odom = OdomHistory::default();
-        let mut pending_goal: Option<(Time, String, Pose2)> = None;
-        let odom_frame = p.leg.odom_frame_id.clone();
-
-        let filter = Filter::all().topics(INPUTS.iter().copied());
-        let mut msgs = reader.messages(&filter);
-        for m in msgs.by_ref() {
-            out.input(&m)?;
-            match m.topic() {
-                "/tf_static" | "/tf" => {
-                    let is_static = m.topic() == "/tf_static";
-                    let msg: swan_msgs::tf2_msgs::TFMessage = match m.decode() {
-                        Ok(x) => x,
-                        Err(e) => {
-                            out.reject(m.topic(), e);
-                            continue;
-                        }
-                    };
-                    for t in &msg.transforms {
-                        match convert::transform_from_msg(t) {
-                            Ok((parent, child, pose)) => {
-                                let stamp = convert::time_from_msg(&t.header.stamp);
-                                if is_static {
-                                    leg.set_lidar_mount(&child, pose);
-                                    mounts.insert(child.clone(), pose);
-                                }
-                                if let Err(e) = tf.insert(&parent, &child, stamp, pose, is_static) {
-                                    out.reject(m.topic(), e);
-                                }
-                            }
-                            Err(e) => out.reject(m.topic(), e),
-                        }
-                    }
-                }
-                "/odom" => {
-                    let msg: swan_msgs::nav_msgs::Odometry = match m.decode() {
-                        Ok(x) => x,
-                        Err(e) => {
-                            out.reject("/odom", e);
-                            continue;
-                        }
-                    };
-                    match convert::odometry_from_msg(&msg) {
-                        Ok(r) => {
-                            leg.push_odometry(&p.leg, r.stamp, r.pose);
-                            let (s, c) = r.pose.yaw_rad.sin_cos();
-                            let v = DVec2::new(
-                                c * r.velocity_mps.x - s * r.velocity_mps.y,
-                                s * r.velocity_mps.x + c * r.velocity_mps.y,
-                            );
-                            odom.push(r.stamp, r.pose, v);
-                        }
-                        Err(e) => out.reject("/odom", e),
-                    }
-                }
-                "/goal_pose" => match m
-                    .decode::<swan_msgs::geometry_msgs::PoseStamped>()
-                    .map_err(anyhow::Error::from)
-                    .and_then(|g| Ok(convert::pose_stamped_from_msg(&g)?))
-                {
-                    Ok(g) => pending_goal = Some(g),
-                    Err(e) => out.reject("/goal_pose", e),
-                },
-                topic @ ("/scan_front" | "/scan_rear") => {
-                    let scan = match m
-                        .decode::<swan_msgs::sensor_msgs::LaserScan>()
-                        .map_err(anyhow::Error::from)
-                        .and_then(|s| Ok(convert::scan_from_msg(&s)?))
-                    {
-                        Ok(s) => s,
-                        Err(e) => {
-                            out.reject(topic, e);
-                            continue;
-                        }
-                    };
-                    let stamp = scan.stamp;
-                    let t = m.log_time;
-                    let tracked =
-                        swan_leg_tracker::update(&p.leg, &mut leg, std::slice::from_ref(&scan));
-                    let people = tracked.people;
-                    out.put(
-                        "/people",
-                        t,
-                        &convert::people_to_msg(tracked.stamp, &odom_frame, &people),
-                    )?;
-                    let (Some(mount), Some(pose)) =
-                        (mounts.get(&scan.frame_id).copied(), odom.at(stamp))
-                    else {
-                        out.reject(
-                            topic,
-                            format!("no mount for {} or no odometry yet", scan.frame_id),
-                        );
-                        continue;
-                    };
-                    let prev = planner.trajectory().cloned();
-                    let maps_out = match swan_local_maps::update(
-                        &p.maps,
-                        &mut maps,
-                        &LocalMapsInput {
-                            stamp,
-                            robot_pose: pose,
-                            scans: &[ScanInput {
-                                scan: &scan,
-                                mount_in_base: mount,
-                                robot_pose: pose,
-                            }],
-                            people: &people,
-                            previous_trajectory: prev.as_ref(),
-                        },
-                    ) {
-                        Ok(o) => o,
-                        Err(e) => {
-                            out.reject(topic, e);
-                            continue;
-                        }
-                    };
-                    out.put(
-                        "/local_costmap",
-                        t,
-                        &convert::grid_to_msg(stamp, maps_out.costmap),
-                    )?;
-                    out.put(
-                        "/weight_policy/static_map",
-                        t,
-                        &convert::grid_to_msg(stamp, &maps_out.observation.static_map),
-                    )?;
-                    out.put(
-                        "/weight_policy/people_map",
-                        t,
-                        &convert::grid_to_msg(stamp, &maps_out.observation.people_map),
-                    )?;
-                    // The planner cycles with the front lidar (10 Hz in the simulator).
-                    if topic != "/scan_front" {
-                        continue;
-                    }
-                    let goal = match &pending_goal {
-                        Some((_, frame, gpose)) => {
-                            let in_odom = if *frame == odom_frame {
-                                Ok(*gpose)
-                            } else {
-                                tf.lookup(&odom_frame, frame, stamp)
-                                    .map(|tr| tr.compose(gpose))
-                            };
-                            match in_odom {
-                                Ok(g) => {
-                                    pending_goal = None;
-                                    Some(Goal::stop_at(g.position()))
-                                }
-                                Err(_) => None, // map->odom not known yet: retried next cycle
-                            }
-                        }
-                        None => None,
-                    };
-                    let Some(robot) = odom.robot_state() else {
-                        continue;
-                    };
-                    let planned = Planner::update(
-                        &p.planner,
-                        &mut planner,
-                        PlannerInput {
-                            now: stamp,
-                            robot,
-                            goal,
-                            people: &people,
-                            people_stamp: tracked.stamp,
-                            field: maps_out.distance_field,
-                            costmap: Some(maps_out.costmap),
-                            weights: None,
-                        },
-                    );
-                    let s = &planned.status;
-                    if matches!(s.source, PlanSource::Optimised | PlanSource::Braking)
-                        && let Some(traj) = &planned.trajectory
-                    {
-                        out.put(
-                            "/st_planner/trajectory",
-                            t,
-                            &convert::trajectory_to_msg(stamp, &odom_frame, traj),
-                        )?;
-                    }
-                    let message = match &s.failure {
-                        Some(f) => format!("{}: {f}", s.source.as_str()),
-                        None => s.source.as_str().to_owned(),
-                    };
-                    out.put(
-                        "/st_planner/status",
-                        t,
-                        &swan_msgs::swan_msgs::PlannerStatus {
-                            header: convert::header(stamp, &odom_frame),
-                            success: s.success,
-                            replan_reason: reason_code(s.replan_reason),
-                            message,
-                            iterations: u32::try_from(s.iterations).unwrap_or(u32::MAX),
-                            // Wall time would make the output depend on the machine.
-                            solve_time_s: 0.0,
-                            j_control: s.terms.jerk,
-                            j_time: s.terms.time_s,
-                            j_feasibility: s.terms.feasibility,
-                            j_yaw_rate: s.terms.yaw_rate,
-                            j_static: s.terms.static_obstacle,
-                            j_dynamic: s.terms.dynamic_obstacle,
-                            total: s.cost,
-                        },
-                    )?;
-                }
-                _ => {}
-            }
-        }
-        print_report("while reading", msgs.report());
-        drop(msgs);
-        out.writer.close()?;
-        Ok(out.counts)
-    }
-}
-
 fn replay(args: &[String]) -> anyhow::Result<()> {
     let mut bag = None;
     let mut out = None;
     let mut params = Vec::new();
+    let mut mode = bag_replay::Mode::Pipelined;
     let mut it = args.iter().peekable();
     while let Some(a) = it.next() {
         match a.as_str() {
@@ -1138,6 +694,7 @@ fn replay(args: &[String]) -> anyhow::Result<()> {
                         .with_context(|| format!("-o needs a value\n{USAGE}"))?,
                 ))
             }
+            "--sequential" => mode = bag_replay::Mode::Sequential,
             "--params" => {
                 let v = values(&mut it);
                 if v.is_empty() {
@@ -1155,15 +712,15 @@ fn replay(args: &[String]) -> anyhow::Result<()> {
     if out.exists() {
         bail!("{}: already exists; choose another -o", out.display());
     }
-    let p = replay_core::load_params(&params)?;
+    let p = bag_replay::load_params(&params)?;
     let wall = Instant::now();
-    let counts = replay_core::run(&bag, &out, &p)?;
+    let counts = bag_replay::run(&bag, &out, &p, mode)?;
     let elapsed = wall.elapsed().as_secs_f64();
     let span = BagReader::open(&bag)?.info().duration_s();
     for (t, n) in &counts.inputs {
         println!("input  {t} {n}");
     }
-    for t in replay_core::OUTPUTS {
+    for t in bag_replay::OUTPUTS {
         println!(
             "output {t} {}",
             counts.outputs.get(*t).copied().unwrap_or(0)

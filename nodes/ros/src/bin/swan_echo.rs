@@ -226,23 +226,8 @@ macro_rules! known_types {
     };
 }
 
-known_types! {
-    swan_msgs::sensor_msgs::LaserScan => "sensor_msgs/LaserScan",
-    swan_msgs::swan_msgs::PlannerWeights => "swan_msgs/PlannerWeights",
-    swan_msgs::swan_msgs::PolyTrajectory => "swan_msgs/PolyTrajectory",
-    swan_msgs::swan_msgs::PlannerStatus => "swan_msgs/PlannerStatus",
-    swan_msgs::swan_msgs::EpisodeEvent => "swan_msgs/EpisodeEvent",
-    swan_msgs::rosgraph_msgs::Clock => "rosgraph_msgs/Clock",
-    swan_msgs::geometry_msgs::Twist => "geometry_msgs/Twist",
-    swan_msgs::geometry_msgs::TwistStamped => "geometry_msgs/TwistStamped",
-    swan_msgs::geometry_msgs::PoseStamped => "geometry_msgs/PoseStamped",
-    swan_msgs::nav_msgs::Odometry => "nav_msgs/Odometry",
-    swan_msgs::nav_msgs::Path => "nav_msgs/Path",
-    swan_msgs::nav_msgs::OccupancyGrid => "nav_msgs/OccupancyGrid",
-    swan_msgs::tf2_msgs::TFMessage => "tf2_msgs/TFMessage",
-    swan_msgs::people_msgs::People => "people_msgs/People",
-    swan_msgs::visualization_msgs::MarkerArray => "visualization_msgs/MarkerArray",
-}
+// The one list of types known by name, shared with the other tools.
+swan_ros::for_known_types!(known_types);
 
 async fn echo<M: RosMessage + Summary>(node: &Node, o: &Options) -> anyhow::Result<()> {
     let sub = node.subscription::<M>(&o.topic, o.qos)?;
