@@ -11,4 +11,10 @@
 set -euo pipefail
 cd "$(dirname "${BASH_SOURCE[0]}")/.."
 cargo build --release --locked -p swan-ros --bins
+# The ONNX Runtime library for the weight policy (PyPI onnxruntime in the cached environment);
+# a user's own ORT_DYLIB_PATH wins.
+if [ -z "${ORT_DYLIB_PATH:-}" ]; then
+    ORT_DYLIB_PATH="$(tools/onnxruntime-lib.sh)"
+    export ORT_DYLIB_PATH
+fi
 exec "${CARGO_TARGET_DIR:-target}/release/swan" sim "$@"

@@ -20,6 +20,9 @@ fi
 # Independent implementations the tests compare against (rosbags, Cyclone DDS, mcap).
 SWAN_PYTHON="$(tools/python-env.sh)"
 export SWAN_PYTHON
+# The ONNX Runtime library the weight policy loads (from the same environment's onnxruntime wheel).
+ORT_DYLIB_PATH="$(tools/onnxruntime-lib.sh)"
+export ORT_DYLIB_PATH
 
 # DDS tests run in their own network namespaces; say early if this machine cannot make them.
 if ! unshare -n true 2>/dev/null; then
