@@ -31,3 +31,6 @@ if ! unshare -n true 2>/dev/null; then
 fi
 
 cargo test --workspace --locked "$@"
+
+# The gymnasium environment over the PyO3 extension (check_env, vector env determinism).
+tools/test-train-env.sh
