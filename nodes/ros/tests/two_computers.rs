@@ -566,7 +566,9 @@ async fn observe(orin: &str, long: bool, scene: &Path, procs: &mut Vec<Proc>) ->
         .events
         .iter()
         .any(|(t, k, _)| *k == EpisodeEvent::GOAL_REACHED && *t >= t_cut && *t <= t_progress);
-    if !reached && !(d_progress <= d_cut - PROGRESS_WHILE_DOWN_M) {
+    // NaN (no pose seen) fails too.
+    let progressed = d_progress <= d_cut - PROGRESS_WHILE_DOWN_M;
+    if !reached && !progressed {
         return Err(format!(
             "with the link down the robot did not get {PROGRESS_WHILE_DOWN_M} m closer to its \
              goal: {d_cut:.2} m at {t_cut:.2} s, {d_progress:.2} m at {t_progress:.2} s"
