@@ -675,6 +675,39 @@ mod tests {
     }
 
     #[test]
+    fn reverses_only_where_the_reference_does() {
+        // Reversing is allowed by default (the planner's back-out): a robot 0.5 m past a
+        // reference at rest must still not back up onto it, while a reversing reference is
+        // followed backwards.
+        let params = TrajTrackerParams::default();
+        assert!(params.reference.allow_reverse && params.limits.min_speed_mps < 0.0);
+        let mut mpc = Mpc::new(&params);
+        let n = mpc.horizon();
+        let x0 = [0.5, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0];
+        let (lx, lu) = lin_about(&x0, n);
+        let at_rest = straight_reference(n, params.mpc.step_s, 0.0, 0.0);
+        let sol = mpc.solve(&params, &x0, &at_rest, &lx, &lu).expect("solves");
+        assert!(sol.states.iter().all(|x| x[X_CMD_V] >= -1e-6));
+        let backwards: Vec<RefPoint> = straight_reference(n, params.mpc.step_s, -0.3, 0.0)
+            .into_iter()
+            .map(|mut r| {
+                r.position_m.x += 0.5;
+                r
+            })
+            .collect();
+        let sol = mpc
+            .solve(&params, &x0, &backwards, &lx, &lu)
+            .expect("solves");
+        let v_min = sol
+            .states
+            .iter()
+            .map(|x| x[X_CMD_V])
+            .fold(f64::INFINITY, f64::min);
+        assert!(v_min < -0.2, "{v_min}");
+        assert!(v_min >= params.limits.min_speed_mps - 1e-6);
+    }
+
+    #[test]
     fn on_reference_at_speed_holds_steady() {
         let params = TrajTrackerParams::default();
         let mut mpc = Mpc::new(&params);
