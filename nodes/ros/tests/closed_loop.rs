@@ -23,8 +23,9 @@ const CASES: &[Case] = &[
     },
 ];
 
-/// The cases CI runs: the scene-3 run is left out until the robot stops stalling at the narrow
-/// entrance (it reaches the goal in about 3 runs of 7; see docs/closed_loop.md).
+/// The cases CI runs: the scene-3 run is left out while it passes only most of the time (with
+/// the planner's back-out recovery 8 episodes of 10 reach the goal over DDS, up from 4; see
+/// docs/closed_loop.md), which would make CI flaky.
 const STABLE: &[Case] = &[CASES[1]];
 
 fn main() -> ExitCode {
