@@ -5,6 +5,12 @@
 
 The same set of processes as `swan sim` (which also supervises them, records a bag and draws
 each run); this file is for users with ROS 2 who want rviz, ros2 topic and friends beside it.
+
+The weight policy (`weight_policy`, /st_planner/weights at 1 Hz of sim time) runs the model
+`model_path` (default: the shipped train/models/weight_policy.onnx); it needs the ONNX Runtime
+library (`export ORT_DYLIB_PATH=$(tools/onnxruntime-lib.sh)`). Without a usable model the node
+exits with the reason and the planner plans on its default weights (it falls back to them when
+no weights come for 2 s); `swan sim --no-policy` is the supervised way to run without it.
 """
 
 import os
@@ -15,7 +21,7 @@ from launch.actions import DeclareLaunchArgument
 from launch.substitutions import LaunchConfiguration
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from swan_launch_common import DEFAULT_BIN_DIR, PARAMS, swan_node  # noqa: E402
+from swan_launch_common import DEFAULT_BIN_DIR, PARAMS, REPO, swan_node  # noqa: E402
 
 
 def generate_launch_description():
@@ -33,6 +39,9 @@ def generate_launch_description():
         DeclareLaunchArgument('map_file',
                               default_value=os.path.join(PARAMS, 'maps', 'test3_indoor.yaml'),
                               description='Prior map (map_server YAML) of the scene for the route planner'),
+        DeclareLaunchArgument('model_path',
+                              default_value=os.path.join(REPO, 'train', 'models', 'weight_policy.onnx'),
+                              description='The weight policy ONNX model (docs/nodes/weight_policy.md)'),
     ]
     sim_time = {'use_sim_time': LaunchConfiguration('use_sim_time')}
     nodes = [
@@ -46,5 +55,7 @@ def generate_launch_description():
         swan_node('local_maps', params=['local_maps.yaml', 'stack_sim.yaml'], overrides=sim_time),
         swan_node('st_planner', params=['st_planner.yaml', 'stack_sim.yaml'], overrides=sim_time),
         swan_node('traj_tracker', params=['traj_tracker.yaml', 'stack_sim.yaml'], overrides=sim_time),
+        swan_node('weight_policy', params=['weight_policy.yaml', 'stack_sim.yaml'],
+                  overrides={**sim_time, 'model_path': LaunchConfiguration('model_path')}),
     ]
     return LaunchDescription(args + nodes)

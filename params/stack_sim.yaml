@@ -27,3 +27,8 @@ route_planner:
       # route only when the robot is well off it (a route replanned at every swerve makes the
       # sub-goals jump), m.
       stray_distance_m: 2.0
+
+# weight_policy takes params/weight_policy.yaml as it is (use_sim_time from /** above: its 1 Hz
+# follows sim time). Its model_path is given on the command line: `swan sim` passes the
+# repository's train/models/weight_policy.onnx (or --policy PATH), sim.launch.py its
+# `model_path` argument.

@@ -4,17 +4,22 @@
 //! ```text
 //! swan sim [--scene NAME|FILE] [--runs N] [--real-time-factor R] [--seed S] [--out DIR]
 //!          [--isolated] [--nodes a,b,...] [--no-bag] [--params-dir DIR] [--timeout-s S]
+//!          [--policy MODEL.onnx | --no-policy]
 //! swan sim --write-map SCENE DIR [--resolution-m R]
 //! ```
 //!
 //! Starts `headless_sim` and every stack node (`leg_tracker`, `local_maps`, `route_planner`,
 //! `st_planner`, `traj_tracker`) with `params/<node>.yaml` then `params/stack_sim.yaml`
-//! (`use_sim_time`, the simulator's settings), plus `swan-bag record` for a bag of the run. A
+//! (`use_sim_time`, the simulator's settings), plus `swan-bag record` for a bag of the run and
+//! `weight_policy` (the learned weights, 1 Hz) when a model is there: the shipped
+//! `train/models/weight_policy.onnx` of the repository, or `--policy PATH`; without one (or
+//! with `--no-policy`) the planner plans on its default weights, and the start-up line says so. A
 //! node that exits before the runs are done fails the run, with its last stderr lines; Ctrl-C
 //! (or SIGTERM) stops everything. It follows `/sim/events`, `/tf`, `/sim/people` and
 //! `/goal_pose` to show progress and, at the end, prints the episode metrics (the END events)
 //! and writes into the out dir `metrics.csv`, a picture of each run (`run_K.png`: scene,
-//! crowd tracks, robot path, footprint at collisions), the bag and each node's log.
+//! crowd tracks, robot path, footprint at collisions), the weights the planner received
+//! (`weights.csv`, `weights_K.png`), a `summary.txt`, the bag and each node's log.
 //! `--isolated` runs it all in a fresh network namespace (loopback only), like
 //! `tools/netns-run.sh`. `--write-map` rasterises a scene into a map_server prior map.
 //!
@@ -30,10 +35,12 @@ use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
 use swan_common::grid::occupancy::{FREE, OCCUPIED, UNKNOWN};
-use swan_common::{DVec2, Footprint, GridMap, Pose2, Time};
+use swan_common::{DVec2, Footprint, GridMap, PlannerWeights, Pose2, Time, WeightSource};
 use swan_msgs::geometry_msgs::PoseStamped;
 use swan_msgs::people_msgs::People;
-use swan_msgs::swan_msgs::EpisodeEvent;
+use swan_msgs::swan_msgs::{
+    EpisodeEvent, PlannerStatus as StatusMsg, PlannerWeights as WeightsMsg,
+};
 use swan_msgs::tf2_msgs::TFMessage;
 use swan_ros::{Node, Qos, convert};
 use swan_route_planner::map::{to_map_server, write_pgm};
@@ -43,6 +50,7 @@ use swan_sim::world::World;
 const USAGE: &str = "usage:
   swan sim [--scene NAME|FILE] [--runs N] [--real-time-factor R] [--seed S] [--out DIR]
            [--isolated] [--nodes a,b,...] [--no-bag] [--params-dir DIR] [--timeout-s S]
+           [--policy MODEL.onnx | --no-policy]
   swan sim --write-map SCENE DIR [--resolution-m R]
 
   --scene             a built-in scene (training, test1_obstacles, test2_crowd, test3_indoor)
@@ -57,7 +65,10 @@ const USAGE: &str = "usage:
   --no-bag            do not record a bag
   --params-dir        where <node>.yaml, stack_sim.yaml and maps/ are (default ./params,
                       else the repository's params/ beside the binaries)
-  --timeout-s         wall-clock limit for the whole run (default from runs and speed)";
+  --timeout-s         wall-clock limit for the whole run (default from runs and speed)
+  --policy            the weight policy's ONNX model (default: the repository's
+                      train/models/weight_policy.onnx when it exists)
+  --no-policy         no weight policy: the planner plans on its default weights";
 
 /// The stack nodes, in start order.
 const STACK: &[&str] = &[
@@ -67,6 +78,10 @@ const STACK: &[&str] = &[
     "st_planner",
     "traj_tracker",
 ];
+/// The shipped weight policy, relative to the repository (the folder above `params/`).
+const SHIPPED_MODEL: &str = "train/models/weight_policy.onnx";
+/// The weight policy's node (not in `STACK`: `--policy` / `--no-policy` choose it).
+const POLICY_NODE: &str = "weight_policy";
 /// Lines of stderr kept per process for the failure report: the first and the last ones.
 const HEAD_LINES: usize = 6;
 const TAIL_LINES: usize = 20;
@@ -85,6 +100,27 @@ struct Options {
     bag: bool,
     params_dir: Option<PathBuf>,
     timeout_s: Option<f64>,
+    policy: PolicyChoice,
+}
+
+/// Where the planner's weights come from, as asked on the command line.
+#[derive(Debug, Clone, PartialEq)]
+enum PolicyChoice {
+    /// The repository's shipped model if it exists, else none (said at start-up).
+    Shipped,
+    /// `--policy PATH`: this model, which must exist.
+    Model(PathBuf),
+    /// `--no-policy`.
+    Off,
+}
+
+/// What the run does about weights, decided before anything starts.
+#[derive(Debug, Clone, PartialEq)]
+enum WeightPlan {
+    /// Start `weight_policy` with this model (absolute path).
+    Policy(PathBuf),
+    /// No policy node; why (shown at start-up and in the summary).
+    Defaults(String),
 }
 
 enum Mode {
@@ -109,7 +145,9 @@ fn parse_args(args: &[String]) -> anyhow::Result<Mode> {
         bag: true,
         params_dir: None,
         timeout_s: None,
+        policy: PolicyChoice::Shipped,
     };
+    let mut policy_flags = 0;
     let mut write_map: Option<(String, PathBuf)> = None;
     let mut resolution_m = 0.05;
     let mut it = args.iter();
@@ -170,6 +208,14 @@ fn parse_args(args: &[String]) -> anyhow::Result<Mode> {
                 }
             }
             "--params-dir" => o.params_dir = Some(value("--params-dir")?.into()),
+            "--policy" => {
+                o.policy = PolicyChoice::Model(value("--policy")?.into());
+                policy_flags += 1;
+            }
+            "--no-policy" => {
+                o.policy = PolicyChoice::Off;
+                policy_flags += 1;
+            }
             "--timeout-s" => {
                 let v = value("--timeout-s")?;
                 o.timeout_s = Some(
@@ -194,6 +240,9 @@ fn parse_args(args: &[String]) -> anyhow::Result<Mode> {
             }
             other => bail!("unknown argument `{other}`"),
         }
+    }
+    if policy_flags > 1 {
+        bail!("--policy and --no-policy: give one of them, once");
     }
     Ok(match write_map {
         Some((scene, dir)) => Mode::WriteMap {
@@ -479,6 +528,63 @@ fn find_params_dir(given: Option<&Path>) -> anyhow::Result<PathBuf> {
         )
 }
 
+/// Where the shipped model may be: the repository of the params folder (its parent), then the
+/// repository beside the binaries (target/<profile>/swan-sim), as `find_params_dir` looks.
+fn shipped_model_candidates(params_dir: &Path) -> Vec<PathBuf> {
+    let mut c = Vec::new();
+    let params_abs = std::path::absolute(params_dir).unwrap_or_else(|_| params_dir.to_owned());
+    if let Some(repo) = params_abs.parent() {
+        c.push(repo.join(SHIPPED_MODEL));
+    }
+    if let Ok(exe) = std::env::current_exe() {
+        for up in exe.ancestors().skip(1).take(4) {
+            let m = up.join(SHIPPED_MODEL);
+            if !c.contains(&m) {
+                c.push(m);
+            }
+        }
+    }
+    c
+}
+
+/// The weights of this run: the policy node with a model, or the planner's defaults and why.
+/// A `--policy` model that is not a file is an error; a missing shipped model is not (the run
+/// goes on without the policy and says so).
+fn plan_weights(
+    choice: &PolicyChoice,
+    nodes: &[String],
+    shipped: &[PathBuf],
+) -> anyhow::Result<WeightPlan> {
+    let absolute = |p: &Path| std::fs::canonicalize(p).unwrap_or_else(|_| p.to_owned());
+    if let PolicyChoice::Model(p) = choice
+        && !p.is_file()
+    {
+        bail!("--policy {}: no such model file", p.display());
+    }
+    if !nodes.iter().any(|n| n == "st_planner") {
+        return Ok(WeightPlan::Defaults(
+            "no weight policy: st_planner is not among --nodes".into(),
+        ));
+    }
+    Ok(match choice {
+        PolicyChoice::Off => WeightPlan::Defaults(
+            "no weight policy (--no-policy): the planner plans on its default weights".into(),
+        ),
+        PolicyChoice::Model(p) => WeightPlan::Policy(absolute(p)),
+        PolicyChoice::Shipped => match shipped.iter().find(|p| p.is_file()) {
+            Some(p) => WeightPlan::Policy(absolute(p)),
+            None => WeightPlan::Defaults(format!(
+                "NO WEIGHT POLICY: no model at {} (train one: train/README.md, or give --policy \
+                 MODEL.onnx; --no-policy to run without one on purpose): the planner plans on \
+                 its default weights",
+                shipped
+                    .first()
+                    .map_or_else(|| SHIPPED_MODEL.into(), |p| p.display().to_string())
+            )),
+        },
+    })
+}
+
 /// The robot's footprint from the simulator's params file, else the simulator's default.
 fn sim_footprint_and_limit(params_dir: &Path) -> (Footprint, f64) {
     let default = swan_sim::sim::SimParams::default();
@@ -527,6 +633,47 @@ struct EpisodeRecord {
     last_robot_sample: Option<Time>,
     start: Option<Time>,
     metrics: Option<BTreeMap<String, String>>,
+    /// `/st_planner/weights` during the episode, one per policy period.
+    weights: Vec<WeightSample>,
+    /// The planner's status messages by the weights it planned with (its `weights=` word:
+    /// `policy`, `policy_fallback`, `default`, `fixed`).
+    planner_weights: BTreeMap<&'static str, u64>,
+}
+
+/// One weights message: sim time since the episode's start, the five weights, the source.
+#[derive(Debug, Clone, PartialEq)]
+struct WeightSample {
+    t_s: f64,
+    weights: [f64; 5],
+    source: WeightSource,
+    reason: String,
+}
+
+impl EpisodeRecord {
+    fn count(&self, source: WeightSource) -> usize {
+        self.weights.iter().filter(|w| w.source == source).count()
+    }
+
+    /// The share of the planner's status messages planned on the policy's own weights.
+    fn planner_policy_fraction(&self) -> Option<f64> {
+        let total: u64 = self.planner_weights.values().sum();
+        (total > 0)
+            .then(|| self.planner_weights.get("policy").copied().unwrap_or(0) as f64 / total as f64)
+    }
+}
+
+/// The planner's word on its weights in a status message (`... weights=policy ...`).
+fn planner_weights_word(message: &str) -> Option<&'static str> {
+    let w = message
+        .split_whitespace()
+        .find_map(|t| t.strip_prefix("weights="))?;
+    Some(match w {
+        "policy" => "policy",
+        "policy_fallback" => "policy_fallback",
+        "fixed" => "fixed",
+        w if w.starts_with("default") => "default",
+        _ => "other",
+    })
 }
 
 #[derive(Default)]
@@ -538,6 +685,9 @@ struct Observer {
     episodes: BTreeMap<u32, EpisodeRecord>,
     current: Option<u32>,
     ended: u32,
+    /// The source of the newest weights message, and weights messages refused as malformed.
+    last_weight_source: Option<WeightSource>,
+    weights_malformed: u64,
 }
 
 impl Observer {
@@ -572,6 +722,40 @@ impl Observer {
         {
             ep.track.robot.push(pose);
             ep.last_robot_sample = Some(stamp);
+        }
+    }
+
+    fn on_weights(&mut self, msg: &WeightsMsg) {
+        let Ok((weights, source, stamp)) = convert::weights_from_msg(msg) else {
+            self.weights_malformed += 1;
+            return;
+        };
+        self.last_weight_source = Some(source);
+        let Some(ep) = self.current.and_then(|k| self.episodes.get_mut(&k)) else {
+            return;
+        };
+        let Some(start) = ep.start else { return };
+        let t_s = stamp.secs_since(start);
+        // Stamps before the start belong to the previous episode's world.
+        if ep.metrics.is_none() && t_s >= 0.0 {
+            ep.weights.push(WeightSample {
+                t_s,
+                weights: weights.to_array(),
+                source,
+                reason: msg.reason.clone(),
+            });
+        }
+    }
+
+    fn on_status(&mut self, msg: &StatusMsg) {
+        let Some(word) = planner_weights_word(&msg.message) else {
+            return;
+        };
+        if let Some(ep) = self.current.and_then(|k| self.episodes.get_mut(&k))
+            && ep.start.is_some()
+            && ep.metrics.is_none()
+        {
+            *ep.planner_weights.entry(word).or_default() += 1;
         }
     }
 
@@ -667,6 +851,11 @@ const COLUMNS: &[&str] = &[
     "min_person_distance_m",
     "intimate_intrusions",
     "personal_intrusions",
+    // The weights, seen by swan sim itself: `/st_planner/weights` messages of the episode by
+    // source, and the share of the planner's cycles planned on the policy's own weights.
+    "policy_periods",
+    "fallback_periods",
+    "planner_on_policy",
 ];
 
 fn metrics_table(episodes: &BTreeMap<u32, EpisodeRecord>) -> (String, String) {
@@ -679,8 +868,30 @@ fn metrics_table(episodes: &BTreeMap<u32, EpisodeRecord>) -> (String, String) {
     let mut csv = COLUMNS.join(",") + "\n";
     let (mut complete, mut n, mut times, mut dists, mut collided, mut active) =
         (0, 0, Vec::new(), Vec::new(), 0, 0u64);
-    for m in episodes.values().filter_map(|e| e.metrics.as_ref()) {
+    let (mut policy, mut fallback, mut planner_policy, mut planner_all) = (0, 0, 0u64, 0u64);
+    for ep in episodes.values() {
+        let Some(m) = ep.metrics.as_ref() else {
+            continue;
+        };
         n += 1;
+        let mut m = m.clone();
+        m.insert(
+            "policy_periods".into(),
+            ep.count(WeightSource::Policy).to_string(),
+        );
+        m.insert(
+            "fallback_periods".into(),
+            ep.count(WeightSource::Fallback).to_string(),
+        );
+        m.insert(
+            "planner_on_policy".into(),
+            ep.planner_policy_fraction()
+                .map_or("-".into(), |f| format!("{f:.2}")),
+        );
+        policy += ep.count(WeightSource::Policy);
+        fallback += ep.count(WeightSource::Fallback);
+        planner_policy += ep.planner_weights.get("policy").copied().unwrap_or(0);
+        planner_all += ep.planner_weights.values().sum::<u64>();
         let get = |k: &str| m.get(k).map(String::as_str).unwrap_or("-");
         for (c, w) in COLUMNS.iter().zip(&widths) {
             table.push_str(&format!("{:>w$} ", get(c)));
@@ -710,7 +921,76 @@ fn metrics_table(episodes: &BTreeMap<u32, EpisodeRecord>) -> (String, String) {
         mean(&times),
         mean(&dists)
     ));
+    table.push_str(&format!(
+        "weights: {policy} policy period(s), {fallback} fallback; the planner planned on policy weights in {}\n",
+        if planner_all > 0 {
+            format!(
+                "{planner_policy} of {planner_all} cycles ({:.0} %)",
+                100.0 * planner_policy as f64 / planner_all as f64
+            )
+        } else {
+            "- (no planner status seen)".into()
+        }
+    ));
     (table, csv)
+}
+
+/// `weights.csv`: every weights message of every episode (time since the episode's start).
+fn weights_csv(episodes: &BTreeMap<u32, EpisodeRecord>) -> String {
+    let mut csv = format!(
+        "episode,t_s,{},source,reason\n",
+        PlannerWeights::NAMES.join(",")
+    );
+    for (k, ep) in episodes {
+        for w in &ep.weights {
+            let weights: Vec<String> = w.weights.iter().map(|v| format!("{v:.6}")).collect();
+            csv.push_str(&format!(
+                "{k},{:.3},{},{},\"{}\"\n",
+                w.t_s,
+                weights.join(","),
+                source_name(w.source),
+                w.reason.replace('"', "\"\"")
+            ));
+        }
+    }
+    csv
+}
+
+fn source_name(s: WeightSource) -> &'static str {
+    match s {
+        WeightSource::Policy => "policy",
+        WeightSource::Fallback => "fallback",
+        WeightSource::Fixed => "fixed",
+    }
+}
+
+/// `weights_K.png`: the weights over the episode (the paper's Figure 6), one step line per
+/// weight in swan-eval's palette order (w_time, w_feasibility, w_yaw_rate, w_static, w_dynamic).
+fn write_weight_plots(out: &Path, episodes: &BTreeMap<u32, EpisodeRecord>) -> Vec<String> {
+    let mut problems = Vec::new();
+    for (k, ep) in episodes.iter().filter(|(_, e)| !e.weights.is_empty()) {
+        let series: Vec<(f64, Vec<f64>)> = ep
+            .weights
+            .iter()
+            .map(|w| (w.t_s, w.weights.to_vec()))
+            .collect();
+        let end_s = ep
+            .metrics
+            .as_ref()
+            .and_then(|m| m.get("time_s"))
+            .and_then(|t| t.parse::<f64>().ok())
+            .unwrap_or(0.0);
+        let path = out.join(format!("weights_{k}.png"));
+        let png = swan_eval::report::weights_plot(&series, end_s)
+            .rasterise(20.0)
+            .and_then(|img| img.to_png())
+            .map_err(|e| e.to_string())
+            .and_then(|bytes| std::fs::write(&path, bytes).map_err(|e| e.to_string()));
+        if let Err(e) = png {
+            problems.push(format!("{}: {e}", path.display()));
+        }
+    }
+    problems
 }
 
 fn write_pictures(
@@ -743,6 +1023,7 @@ fn run(o: Options) -> anyhow::Result<ExitCode> {
     let name = scene_name(&o.scene);
     let params_dir = find_params_dir(o.params_dir.as_deref())?;
     let (footprint, time_limit_s) = sim_footprint_and_limit(&params_dir);
+    let weight_plan = plan_weights(&o.policy, &o.nodes, &shipped_model_candidates(&params_dir))?;
     let out = o.out.clone().unwrap_or_else(|| {
         let secs = std::time::SystemTime::now()
             .duration_since(std::time::UNIX_EPOCH)
@@ -812,6 +1093,12 @@ fn run(o: Options) -> anyhow::Result<ExitCode> {
         };
         add(node, extra);
     }
+    if let WeightPlan::Policy(model) = &weight_plan {
+        add(
+            POLICY_NODE,
+            vec![format!("model_path:={}", model.display())],
+        );
+    }
     if !missing.is_empty() {
         bail!(
             "cannot start the stack, missing:\n  {}",
@@ -853,6 +1140,18 @@ fn run(o: Options) -> anyhow::Result<ExitCode> {
         out.display(),
         std::env::var("ROS_DOMAIN_ID").unwrap_or_else(|_| "0".into())
     );
+    let weights_line = match &weight_plan {
+        WeightPlan::Policy(model) => format!(
+            "weight policy {} (weight_policy node, ONNX Runtime from {})",
+            model.display(),
+            std::env::var("ORT_DYLIB_PATH")
+                .ok()
+                .filter(|v| !v.is_empty())
+                .unwrap_or_else(|| "the cached environment (ORT_DYLIB_PATH unset)".into())
+        ),
+        WeightPlan::Defaults(why) => why.clone(),
+    };
+    eprintln!("swan sim: {weights_line}");
 
     let runtime = tokio::runtime::Builder::new_multi_thread()
         .worker_threads(2)
@@ -869,6 +1168,8 @@ fn run(o: Options) -> anyhow::Result<ExitCode> {
         let tf = node.subscription::<TFMessage>("/tf", Qos::reliable().with_depth(100))?;
         let people = node.subscription::<People>("/sim/people", Qos::reliable().with_depth(20))?;
         let goals = node.subscription::<PoseStamped>("/goal_pose", Qos::latched())?;
+        let weights = node.subscription::<WeightsMsg>("/st_planner/weights", Qos::reliable().with_depth(20))?;
+        let status = node.subscription::<StatusMsg>("/st_planner/status", Qos::reliable().with_depth(50))?;
         let shutdown = node.shutdown().clone();
         // The recorder and the stack first, the simulator (which waits for /cmd_vel) last.
         let mut order: Vec<_> = plan.iter().collect();
@@ -887,6 +1188,8 @@ fn run(o: Options) -> anyhow::Result<ExitCode> {
                 r = events.recv() => if let Ok(r) = r { obs.on_event(&r.msg) },
                 r = tf.recv() => if let Ok(r) = r { obs.on_tf(&r.msg) },
                 r = people.recv() => if let Ok(r) = r { obs.on_people(&r.msg) },
+                r = weights.recv() => if let Ok(r) = r { obs.on_weights(&r.msg) },
+                r = status.recv() => if let Ok(r) = r { obs.on_status(&r.msg) },
                 r = goals.recv() => if let Ok(r) = r
                     && let Ok((_, _, pose)) = convert::pose_stamped_from_msg(&r.msg) {
                     obs.goal = Some(pose.position());
@@ -929,16 +1232,35 @@ fn run(o: Options) -> anyhow::Result<ExitCode> {
     }
     let (outcome, obs) = outcome?;
     let (table, csv) = metrics_table(&obs.episodes);
-    println!("\n{table}");
-    let csv_path = out.join("metrics.csv");
-    if let Err(e) = std::fs::write(&csv_path, csv) {
-        eprintln!("swan sim: cannot write {}: {e}", csv_path.display());
+    println!("\n{weights_line}\n{table}");
+    let summary = format!(
+        "swan sim: scene {name}, {} run(s) at {}x real time, seed {}\n{weights_line}\n\n{table}",
+        o.runs, o.real_time_factor, o.seed
+    );
+    for (file, text) in [
+        ("metrics.csv", csv),
+        ("weights.csv", weights_csv(&obs.episodes)),
+        ("summary.txt", summary),
+    ] {
+        let path = out.join(file);
+        if let Err(e) = std::fs::write(&path, text) {
+            eprintln!("swan sim: cannot write {}: {e}", path.display());
+        }
     }
-    for problem in write_pictures(&out, &world, &footprint, &obs.episodes) {
+    if obs.weights_malformed > 0 {
+        eprintln!(
+            "swan sim: {} weights message(s) refused as malformed",
+            obs.weights_malformed
+        );
+    }
+    for problem in write_pictures(&out, &world, &footprint, &obs.episodes)
+        .into_iter()
+        .chain(write_weight_plots(&out, &obs.episodes))
+    {
         eprintln!("swan sim: picture not written: {problem}");
     }
     eprintln!(
-        "swan sim: pictures, metrics.csv{} and logs in {}",
+        "swan sim: pictures, metrics.csv, weights.csv, summary.txt{} and logs in {}",
         if bag_dir.exists() { ", the bag" } else { "" },
         out.display()
     );
@@ -958,6 +1280,11 @@ fn run(o: Options) -> anyhow::Result<ExitCode> {
                 "swan sim: FAILED: {name} exited ({status}) before the runs were done; its last stderr lines (all in {}):\n{tail}",
                 log.display()
             );
+            if name == POLICY_NODE {
+                eprintln!(
+                    "swan sim: the weight policy failed: --policy MODEL.onnx for another model, --no-policy to plan on the default weights (ONNX Runtime: export ORT_DYLIB_PATH=$(tools/onnxruntime-lib.sh))"
+                );
+            }
             ExitCode::from(1)
         }
         Outcome::TimedOut(limit) => {
@@ -999,8 +1326,20 @@ fn progress_line(obs: &Observer, runs: u32) -> String {
         }
         _ => ("     - s".into(), "-".into()),
     };
+    let weights = match (
+        obs.last_weight_source,
+        obs.current.and_then(|c| obs.episodes.get(&c)),
+    ) {
+        (Some(src), Some(ep)) => format!(
+            "weights {} (policy {}/{})",
+            source_name(src),
+            ep.count(WeightSource::Policy),
+            ep.weights.len()
+        ),
+        _ => "weights default".into(),
+    };
     format!(
-        "episode {k}/{runs}  sim time {sim_t}  distance to goal {dist}  ({} ended)",
+        "episode {k}/{runs}  sim time {sim_t}  distance to goal {dist}  {weights}  ({} ended)",
         obs.ended
     )
 }
@@ -1036,6 +1375,146 @@ mod tests {
         assert!(parse_args(&a("--nodes planner")).is_err());
         assert!(parse_args(&a("--bogus")).is_err());
         assert!(parse_args(&a("--real-time-factor")).is_err());
+        let policy = |s: &str| match parse_args(&a(s)) {
+            Ok(Mode::Run(o)) => Some(o.policy),
+            _ => None,
+        };
+        assert_eq!(policy(""), Some(PolicyChoice::Shipped));
+        assert_eq!(policy("--no-policy"), Some(PolicyChoice::Off));
+        assert_eq!(
+            policy("--policy m.onnx"),
+            Some(PolicyChoice::Model("m.onnx".into()))
+        );
+        assert_eq!(policy("--policy m.onnx --no-policy"), None);
+        assert_eq!(policy("--policy"), None);
+    }
+
+    #[test]
+    fn weights_plan_follows_the_model_files_and_the_flags() {
+        let dir = std::env::temp_dir().join(format!("swan-sim-plan-{}", std::process::id()));
+        let model = dir.join(SHIPPED_MODEL);
+        std::fs::create_dir_all(model.parent().expect("has a parent")).expect("mkdir");
+        let stack: Vec<String> = STACK.iter().map(|s| s.to_string()).collect();
+        let absent = [dir.join("nowhere.onnx")];
+        // No shipped model: the defaults, said loudly, naming where it looked.
+        let Ok(WeightPlan::Defaults(why)) = plan_weights(&PolicyChoice::Shipped, &stack, &absent)
+        else {
+            panic!("no model: defaults");
+        };
+        assert!(
+            why.contains("NO WEIGHT POLICY") && why.contains("nowhere.onnx"),
+            "{why}"
+        );
+        std::fs::write(&model, b"onnx").expect("write");
+        let found = [absent[0].clone(), model.clone()];
+        let want = std::fs::canonicalize(&model).expect("exists");
+        assert_eq!(
+            plan_weights(&PolicyChoice::Shipped, &stack, &found).ok(),
+            Some(WeightPlan::Policy(want.clone()))
+        );
+        assert_eq!(
+            plan_weights(&PolicyChoice::Model(model.clone()), &stack, &absent).ok(),
+            Some(WeightPlan::Policy(want))
+        );
+        assert!(matches!(
+            plan_weights(&PolicyChoice::Off, &stack, &found),
+            Ok(WeightPlan::Defaults(w)) if w.contains("--no-policy")
+        ));
+        // A model asked for that is not there is an error, not a quiet fallback.
+        let e = plan_weights(&PolicyChoice::Model(absent[0].clone()), &stack, &found)
+            .expect_err("missing --policy model");
+        assert!(e.to_string().contains("nowhere.onnx"), "{e}");
+        // Without the planner there is nothing to weigh.
+        assert!(matches!(
+            plan_weights(&PolicyChoice::Shipped, &[], &found),
+            Ok(WeightPlan::Defaults(w)) if w.contains("st_planner")
+        ));
+        assert_eq!(
+            shipped_model_candidates(&dir.join("params")).first(),
+            Some(&model)
+        );
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    #[test]
+    fn weights_are_recorded_per_episode_and_summarised() {
+        let mut obs = Observer::default();
+        let start = EpisodeEvent {
+            header: convert::header(Time::from_secs_f64(10.0), "map"),
+            episode: 0,
+            kind: EpisodeEvent::START,
+            detail: "seed 0 goal (1.0, 2.0)".into(),
+            ..Default::default()
+        };
+        obs.on_event(&start);
+        let w = PlannerWeights {
+            w_static: 3.5,
+            ..PlannerWeights::default()
+        };
+        let at = |t: f64, source, reason: &str| {
+            convert::weights_to_msg(&w, source, Time::from_secs_f64(t), "", reason)
+        };
+        obs.on_weights(&at(9.0, WeightSource::Policy, "")); // before the start: not this episode's
+        obs.on_weights(&at(11.0, WeightSource::Policy, ""));
+        obs.on_weights(&at(12.0, WeightSource::Fallback, "maps are \"old\", 2 s"));
+        let mut bad = at(13.0, WeightSource::Policy, "");
+        bad.w_time = f64::NAN;
+        obs.on_weights(&bad);
+        assert_eq!(obs.weights_malformed, 1);
+        for m in [
+            "ok weights=policy w=[1]",
+            "ok weights=policy_fallback",
+            "ok weights=default(fallback:none_for_2.5s)",
+            "ok weights=policy",
+            "no word here",
+        ] {
+            obs.on_status(&StatusMsg {
+                message: m.into(),
+                ..Default::default()
+            });
+        }
+        let end = EpisodeEvent {
+            kind: EpisodeEvent::END,
+            detail: "episode=0 seed=0 complete=true time_s=4.0".into(),
+            ..start.clone()
+        };
+        obs.on_event(&end);
+        obs.on_weights(&at(14.5, WeightSource::Policy, "")); // after the end: ignored
+        let ep = &obs.episodes[&0];
+        assert_eq!(
+            (
+                ep.count(WeightSource::Policy),
+                ep.count(WeightSource::Fallback)
+            ),
+            (1, 1)
+        );
+        assert_eq!(ep.planner_policy_fraction(), Some(0.5));
+        let (table, csv) = metrics_table(&obs.episodes);
+        assert!(table.contains("1 policy period(s), 1 fallback"), "{table}");
+        assert!(table.contains("2 of 4 cycles (50 %)"), "{table}");
+        let header: Vec<&str> = csv.lines().next().expect("header").split(',').collect();
+        let row: Vec<&str> = csv.lines().nth(1).expect("row").split(',').collect();
+        let col = |c: &str| header.iter().position(|h| *h == c).map(|i| row[i]);
+        assert_eq!(col("policy_periods"), Some("1"));
+        assert_eq!(col("fallback_periods"), Some("1"));
+        assert_eq!(col("planner_on_policy"), Some("0.50"));
+        assert_eq!(col("complete"), Some("true"));
+        let wcsv = weights_csv(&obs.episodes);
+        let lines: Vec<&str> = wcsv.lines().collect();
+        assert_eq!(
+            lines,
+            [
+                "episode,t_s,w_time,w_feasibility,w_yaw_rate,w_static,w_dynamic,source,reason",
+                "0,1.000,1.000000,1.000000,1.000000,3.500000,1.000000,policy,\"\"",
+                "0,2.000,1.000000,1.000000,1.000000,3.500000,1.000000,fallback,\"maps are \"\"old\"\", 2 s\"",
+            ]
+        );
+        let dir = std::env::temp_dir().join(format!("swan-sim-wplot-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).expect("mkdir");
+        assert!(write_weight_plots(&dir, &obs.episodes).is_empty());
+        let png = std::fs::read(dir.join("weights_0.png")).expect("written");
+        assert_eq!(&png[1..4], b"PNG");
+        let _ = std::fs::remove_dir_all(&dir);
     }
 
     #[test]
