@@ -65,7 +65,8 @@ traj_tracker:
       limits:
         # A little above v_th so the tracker can catch up with the plan, m/s.
         max_speed_mps: 0.8
-        min_speed_mps: 0.0
+        # Reversing, for the planner's back-out at a narrow door (st_planner replan.recovery_*), m/s.
+        min_speed_mps: -0.3
         max_accel_mps2: 1.0
         max_decel_mps2: 2.0
         max_steer_rad: 0.6
