@@ -130,7 +130,8 @@ mod action_tests {
 
     #[test]
     fn non_finite_action_is_an_error() {
-        let e = PlannerWeights::from_action(&[0.0, 0.0, f32::NAN, 0.0, 0.0]).unwrap_err();
+        let e =
+            PlannerWeights::from_action(&[0.0, 0.0, f32::NAN, 0.0, 0.0]).expect_err("NaN refused");
         assert_eq!(e.index, 2);
         assert!(PlannerWeights::from_action(&[f32::INFINITY, 0.0, 0.0, 0.0, 0.0]).is_err());
     }

@@ -83,7 +83,7 @@ fn check_reference(model: &Path, reference: &Path, tolerance: f64) -> Result<f64
         for (i, (got, want)) in out.action().iter().zip(&c.action).enumerate() {
             let d = (f64::from(*got) - want).abs();
             worst = worst.max(d);
-            if !(d <= tolerance) {
+            if d.is_nan() || d > tolerance {
                 return Err(format!(
                     "{} case {k} component {i}: ort {got}, reference {want} (tolerance {tolerance})",
                     model.display()
