@@ -265,6 +265,10 @@ fn sim_refuses_a_policy_model_that_is_not_there() {
             "--nodes",
             "none",
         ])
+        // The params folder must be found however the test is run (CI keeps the target
+        // directory outside the checkout, so swan-sim cannot find it beside its binary).
+        .arg("--params-dir")
+        .arg(Path::new(env!("CARGO_MANIFEST_DIR")).join("../../params"))
         .output()
         .expect("runs");
     assert_eq!(out.status.code(), Some(1));
