@@ -313,6 +313,8 @@ impl Episode {
             obstacles: ObstaclePoints {
                 stamp: state.time,
                 points_m: Vec::new(),
+                // Both simulated lidars always report, so the set covers the zone behind too.
+                covers_behind: true,
             },
             command: RobotInput::Command(Command::STOP),
             pending_trajectory: None,

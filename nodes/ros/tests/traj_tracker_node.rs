@@ -1,6 +1,7 @@
 //! `traj_tracker` over DDS against `headless_sim`: it follows a straight trajectory, stops for
 //! a wall before touching it, stops at a trajectory's end and when the trajectory goes stale,
-//! publishes `/cmd_vel` at its rate in sim time, and never moves on NaN odometry. Each case
+//! publishes `/cmd_vel` at its rate in sim time, drives forward on the front lidar alone but
+//! does not back out without the rear one, and never moves on NaN odometry. Each case
 //! runs in its own network namespace (see `support`).
 //!
 //! The scene is an empty hall written by the test: the robot starts at the origin facing +x,
@@ -36,7 +37,7 @@ const CASES: &[Case] = &[
         needs_python: false,
     },
     Case {
-        name: "drives_without_the_rear_lidar_stops_on_an_empty_trajectory_and_not_without_the_front",
+        name: "drives_without_the_rear_lidar_but_does_not_back_out_stops_on_an_empty_trajectory_and_not_without_the_front",
         run: lidar_coverage_and_empty_trajectory,
         needs_python: false,
     },
@@ -650,6 +651,53 @@ fn lidar_coverage_and_empty_trajectory() -> CaseResult {
         if took > 1.5 {
             return Err(format!("took {took:.2} s to stop on an empty trajectory"));
         }
+
+        // Still no rear lidar, now a back-out (the path runs against the heading): nothing
+        // covers the zone behind, so the robot brakes and stays instead of reversing blind.
+        let here = probe.last().ok_or("no odometry")?;
+        let flipped = OdomSample {
+            pose: Pose2::new(
+                here.pose.x_m,
+                here.pose.y_m,
+                here.pose.yaw_rad + std::f64::consts::PI,
+            ),
+            ..here
+        };
+        let back = straight(&flipped, 0.3, 10.0, 0.2)?;
+        probe.cmds.clear();
+        let until = Time::from_nanos(here.stamp.nanos + 3_000_000_000);
+        probe
+            .drive_until(
+                Some(&back),
+                Duration::from_secs(30),
+                &mut [&mut sim, &mut tracker],
+                |p| p.now() > until,
+                "3 s of a back-out without the rear lidar",
+            )
+            .await?;
+        let moved =
+            (probe.last().ok_or("no odometry")?.pose.position() - here.pose.position()).length();
+        let slowest = probe.cmds.iter().map(|c| c.1.linear.x).fold(0.0, f64::min);
+        // Below 1 mm/s is the solver's noise around a standstill, not reversing.
+        if moved > 0.02 || slowest < -1e-3 || probe.cmds.len() < 50 {
+            return Err(format!(
+                "back-out without the rear lidar: moved {moved:.3} m, slowest command {slowest:.4} m/s, {} commands\n{}",
+                probe.cmds.len(),
+                tracker.report()
+            ));
+        }
+        tracker.pump();
+        if !tracker
+            .err_seen
+            .iter()
+            .any(|l| l.contains("no fresh lidar covers the zone behind"))
+        {
+            return Err(format!(
+                "the blind back-out was not logged\n{}",
+                tracker.report()
+            ));
+        }
+        println!("back-out without the rear lidar: moved {moved:.3} m, slowest command {slowest:.4} m/s");
         let s = tracker.interrupt()?;
         expect_success(&mut tracker, s)?;
 

@@ -107,6 +107,7 @@ fn bench(c: &mut Criterion) {
         let obs = ObstaclePoints {
             stamp: now,
             points_m: points.clone(),
+            covers_behind: true,
         };
         let out = update(
             &params,

@@ -17,12 +17,14 @@
 //! - **Safety** ([`safety`] and the watchdogs in [`tracker`]): the footprint swept along the
 //!   commanded arc over `base + v t_react + v^2 / 2a`, plus the authors' near-field cone;
 //!   stale odometry, trajectory or obstacle points, invalid input and QP failures brake
-//!   within the deceleration limit. Each override is an [`Intervention`], counted in
+//!   within the deceleration limit; a reversing reference or command brakes too when the
+//!   obstacle points do not cover the zone behind ([`coverage`]). Each override is an [`Intervention`], counted in
 //!   [`Counters`].
 
 // Index loops over the small fixed-size matrices read like the algebra they implement.
 #![allow(clippy::needless_range_loop)]
 
+pub mod coverage;
 pub mod model;
 pub mod mpc;
 pub mod params;

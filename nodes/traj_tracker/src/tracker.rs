@@ -5,6 +5,7 @@
 //! check the obstacle zone with the command it produced, and send either that command or a
 //! rate-limited brake. Every override is reported as an [`Intervention`] and counted.
 
+use crate::coverage;
 use crate::model::{Input, NU, NX, State, X_YAW};
 use crate::mpc::{Mpc, MpcError, SolveStatus};
 use crate::params::{DriveModel, TrajTrackerParams};
@@ -29,6 +30,11 @@ pub struct Odometry {
 pub struct ObstaclePoints {
     pub stamp: Time,
     pub points_m: Vec<DVec2>,
+    /// Whether the lidars behind these points cover the stop zone behind the robot (see
+    /// [`crate::coverage`]). Without it the tracker brakes instead of reversing
+    /// ([`Intervention::RearUncovered`]); forward driving does not need it. The default,
+    /// `false`, is the safe one.
+    pub covers_behind: bool,
 }
 
 /// What arrived since the last cycle.
@@ -99,6 +105,12 @@ pub enum Intervention {
         age_s: Option<f64>,
         timeout_s: f64,
     },
+    /// The reference or the command reverses but the obstacle points do not cover the zone
+    /// behind (a dead or missing rear lidar): brake rather than reverse blind.
+    RearUncovered {
+        reference_speed_mps: Option<f64>,
+        command_speed_mps: f64,
+    },
     /// The QP did not solve; the robot brakes rather than act on a partial solution.
     SolverFailed {
         status: Option<SolveStatus>,
@@ -127,11 +139,12 @@ impl Intervention {
             Self::SolverFailed { .. } => 7,
             Self::ClockJump { .. } => 8,
             Self::NonFiniteCommand => 9,
+            Self::RearUncovered { .. } => 10,
         }
     }
 }
 
-const N_KINDS: usize = 10;
+const N_KINDS: usize = 11;
 
 /// An input that was dropped, with the reason.
 #[derive(Clone, Debug, PartialEq)]
@@ -173,6 +186,7 @@ pub struct Counters {
     pub solver_failed: u64,
     pub clock_jump: u64,
     pub non_finite_command: u64,
+    pub rear_uncovered: u64,
     /// Cycles in which any intervention braked the robot.
     pub braking_cycles: u64,
     pub rejected_odometry: u64,
@@ -196,7 +210,8 @@ impl Counters {
             6 => &mut self.obstacles_stale,
             7 => &mut self.solver_failed,
             8 => &mut self.clock_jump,
-            _ => &mut self.non_finite_command,
+            9 => &mut self.non_finite_command,
+            _ => &mut self.rear_uncovered,
         };
         *c += 1;
     }
@@ -520,6 +535,7 @@ pub fn update(
             held.stamp = obs.stamp;
             held.points_m.clear();
             held.points_m.extend_from_slice(&obs.points_m);
+            held.covers_behind = obs.covers_behind;
         }
     }
 
@@ -728,6 +744,19 @@ pub fn update(
                 }
             }
             state.mpc = Some(mpc);
+        }
+    }
+
+    // --- Coverage behind: needed only while the reference or the command reverses.
+    if let (Some((v, _)), Some(obs)) = (desired, state.obstacles.as_ref())
+        && !obs.covers_behind
+    {
+        let reference_speed = debug.reference.map(|r| r.speed_mps);
+        if coverage::needs_behind(reference_speed, Some(v)) {
+            interventions.push(Intervention::RearUncovered {
+                reference_speed_mps: reference_speed,
+                command_speed_mps: v,
+            });
         }
     }
 

@@ -234,6 +234,7 @@ fn handover_to_a_shifted_trajectory_keeps_commands_continuous() {
         let obs = swan_traj_tracker::ObstaclePoints {
             stamp: now,
             points_m: Vec::new(),
+            covers_behind: true,
         };
         let o = swan_traj_tracker::update(
             &params,

@@ -1,5 +1,6 @@
 //! The safety layer in closed loop: watchdogs, solver failure and invalid inputs brake the
-//! robot within the deceleration limits, and are reported and counted.
+//! robot within the deceleration limits, and are reported and counted; reversing needs the
+//! zone behind covered, forward driving does not.
 
 mod common;
 
@@ -61,6 +62,7 @@ fn drive(
             obstacles: Some(ObstaclePoints {
                 stamp: now,
                 points_m: Vec::new(),
+                covers_behind: true,
             }),
         };
         tweak(i, t, &mut feed);
@@ -231,6 +233,7 @@ fn qp_failure_brakes_the_robot() {
         let obs = ObstaclePoints {
             stamp: now,
             points_m: Vec::new(),
+            covers_behind: true,
         };
         let o = update(
             params,
@@ -400,6 +403,137 @@ fn non_finite_obstacle_points_are_rejected_and_go_stale() {
     assert_brakes_from(&params, &tr, first);
 }
 
+/// Backing out 1 m at 0.3 m/s from rest at the origin (the planner's back-out: the path runs
+/// against the body's heading), with empty obstacle sets whose rear coverage `behind(i)` gives.
+fn back_out(params: &TrajTrackerParams, cycles: usize, behind: impl Fn(usize) -> bool) -> Trace {
+    let start = Pose2::new(0.0, 0.0, std::f64::consts::PI);
+    let mut traj = scenarios::straight(start, 0.3, 0.5, 4.0).expect("trajectory");
+    let plant = plant_for(params);
+    let dt = params.period_s();
+    let mut robot = RobotState::at(Pose2::IDENTITY);
+    let mut state = TrackerState::new();
+    let mut trace = Trace {
+        outputs: Vec::new(),
+        robots: Vec::new(),
+        state: TrackerState::new(),
+    };
+    traj.start_time = Time::from_secs_f64(1.0);
+    for i in 0..cycles {
+        let now = Time::from_secs_f64(1.0 + i as f64 * dt);
+        let obs = ObstaclePoints {
+            stamp: now,
+            points_m: Vec::new(),
+            covers_behind: behind(i),
+        };
+        let out = update(
+            params,
+            &mut state,
+            TrackerInput {
+                now,
+                odom: Some(Odometry {
+                    stamp: now,
+                    pose: robot.pose,
+                    speed_mps: robot.speed_mps,
+                    yaw_rate_radps: robot.yaw_rate_radps,
+                }),
+                trajectory: (i % 25 == 0).then(|| traj.clone()),
+                obstacles: Some(&obs),
+            },
+        );
+        let cmd = match out.raw {
+            RawCommand::CarLike {
+                speed_mps,
+                steer_rad,
+            } => Command {
+                speed_mps,
+                steer_rad,
+            },
+            RawCommand::DiffDrive { .. } => unreachable!("car-like params"),
+        };
+        robot::step(&plant, &mut robot, &cmd, dt).expect("step");
+        trace.outputs.push(out);
+        trace.robots.push(robot);
+    }
+    trace.state = state;
+    trace
+}
+
+fn rear_uncovered(o: &TrackerOutput) -> bool {
+    o.interventions
+        .iter()
+        .any(|i| matches!(i, Intervention::RearUncovered { .. }))
+}
+
+#[test]
+fn forward_driving_needs_no_rear_coverage() {
+    let params = TrajTrackerParams::default();
+    assert!(params.limits.min_speed_mps < 0.0, "the default reverses");
+    let tr = drive(&params, 100, |_, _, f| {
+        if let Some(o) = f.obstacles.as_mut() {
+            o.covers_behind = false;
+        }
+    });
+    assert!(tr.outputs.iter().all(|o| o.interventions.is_empty()));
+    assert!(tr.outputs.iter().all(|o| o.mode == Mode::Tracking));
+    assert!(speed_of(tr.outputs.last().expect("ran")) > 0.9);
+    assert_eq!(tr.state.counters.rear_uncovered, 0);
+}
+
+#[test]
+fn reversing_needs_rear_coverage() {
+    let params = TrajTrackerParams::default();
+    // Covered behind: the robot backs out.
+    let tr = back_out(&params, 200, |_| true);
+    assert!(tr.outputs.iter().all(|o| !rear_uncovered(o)));
+    let x = tr.robots.last().expect("ran").pose.x_m;
+    assert!(x < -0.4, "backed out to x = {x}");
+
+    // Not covered: it never reverses; braking is the one intervention, begun once.
+    let tr = back_out(&params, 200, |_| false);
+    assert!(tr.outputs.iter().any(rear_uncovered));
+    for (i, o) in tr.outputs.iter().enumerate() {
+        // Solver noise around a standstill (|v| ~ 1e-12) is not reversing.
+        assert!(
+            speed_of(o) > swan_traj_tracker::coverage::REVERSING_MPS,
+            "reversed blind at cycle {i}: {o:?}"
+        );
+        if rear_uncovered(o) {
+            assert_eq!(o.mode, Mode::Braking);
+        }
+    }
+    assert!(tr.robots.iter().all(|r| r.pose.x_m > -1e-3));
+    assert_eq!(tr.state.counters.rear_uncovered, 1);
+
+    // Coverage lost while reversing: it brakes within the limit, never faster backwards.
+    let lost_at = 120;
+    let tr = back_out(&params, 250, |i| i < lost_at);
+    let before = speed_of(&tr.outputs[lost_at - 1]);
+    assert!(before < -0.2, "was reversing: {before}");
+    let decel = params
+        .safety
+        .brake_decel_mps2
+        .max(params.limits.max_decel_mps2);
+    let mut prev = before;
+    let mut stopped = false;
+    for (i, o) in tr.outputs.iter().enumerate().skip(lost_at) {
+        let v = speed_of(o);
+        if stopped {
+            // Solver noise around a standstill (|v| ~ 1e-9) is not reversing.
+            assert!(
+                v > swan_traj_tracker::coverage::REVERSING_MPS,
+                "cycle {i}: {v}"
+            );
+            continue;
+        }
+        assert!(v >= prev - 1e-12 && v <= 0.0, "cycle {i}: {prev} -> {v}");
+        assert!(v - prev <= decel * params.period_s() + 1e-7);
+        stopped = v == 0.0;
+        prev = v;
+    }
+    assert!(stopped, "still reversing at {prev}");
+    assert!(rear_uncovered(&tr.outputs[lost_at]));
+}
+
 #[test]
 fn clock_jump_drops_state_and_brakes() {
     let params = TrajTrackerParams::default();
@@ -411,6 +545,7 @@ fn clock_jump_drops_state_and_brakes() {
             f.obstacles = Some(ObstaclePoints {
                 stamp: back,
                 points_m: Vec::new(),
+                covers_behind: true,
             });
         }
     });

@@ -9,11 +9,12 @@
 //!
 //! Lidars: each cycle the obstacle set is the union of the lidars whose last scan is younger
 //! than `lidar_timeout_s`, stamped with the oldest of them. It is handed to the core only if
-//! those lidars cover the stop zone in every direction the robot may drive (ahead; behind too
-//! when `tracker.limits.min_speed_mps < 0`), judged from each lidar's mount and field of view.
-//! So a dead rear lidar does not stop a robot that only drives forward, while a dead front
-//! lidar leaves the core without fresh obstacle points and it brakes after
-//! `tracker.safety.scan_timeout_s`.
+//! those lidars cover the stop zone ahead, and flagged with whether they cover the zone behind
+//! too (`swan_traj_tracker::coverage`, judged from each lidar's mount and field of view). The
+//! core needs the zone behind only while the reference or the command reverses, and brakes
+//! (`RearUncovered`) rather than reverse without it. So a dead rear lidar does not stop a
+//! robot that drives forward, only its back-out; a dead front lidar leaves the core without
+//! fresh obstacle points and it brakes after `tracker.safety.scan_timeout_s`.
 //!
 //! `traj_tracker --ros-args --params-file params/traj_tracker.yaml -p use_sim_time:=true`
 
@@ -29,6 +30,7 @@ use swan_msgs::nav_msgs::Odometry as OdometryMsg;
 use swan_msgs::sensor_msgs::LaserScan;
 use swan_msgs::swan_msgs::PolyTrajectory as TrajectoryMsg;
 use swan_ros::{Qos, TfListener, convert};
+use swan_traj_tracker::coverage::{self, Coverage};
 use swan_traj_tracker::{
     Intervention, Mode, ObstaclePoints, Odometry, Rejection, TrackerInput, TrackerState,
     TrajTrackerParams, update,
@@ -127,54 +129,7 @@ impl RateLimitedLog {
 struct Lidar {
     stamp: Option<Time>,
     points: Vec<DVec2>,
-    covers_forward: bool,
-    covers_reverse: bool,
-}
-
-/// Points of the stop zone a lidar must see for the robot to drive that way: the corners and
-/// the middle of the zone's near and far edges at full speed.
-fn zone_samples(p: &TrajTrackerParams, forward: bool) -> Vec<DVec2> {
-    let s = &p.safety;
-    let half = 0.5 * s.footprint.width_m + s.lateral_margin_m;
-    let speed = if forward {
-        p.limits.max_speed_mps
-    } else {
-        -p.limits.min_speed_mps
-    };
-    let reach = swan_traj_tracker::safety::zone_length_m(s, speed, 0.0).max(s.cone_range_m);
-    let (near, sign) = if forward {
-        (s.footprint.front_m, 1.0)
-    } else {
-        (s.footprint.rear_m, -1.0)
-    };
-    let mut out = Vec::new();
-    for d in [0.05, reach.max(0.05)] {
-        for y in [-half, 0.0, half] {
-            out.push(DVec2::new(sign * (near + d), y));
-        }
-    }
-    out
-}
-
-/// Whether a lidar mounted at `mount` (in `base_link`) with the scan's field of view and range
-/// sees every sample point. The robot's own body is not modelled as an occluder.
-fn covers(scan: &swan_common::Scan, mount: &Pose2, samples: &[DVec2]) -> bool {
-    let n = scan.ranges_m.len();
-    if n == 0 {
-        return false;
-    }
-    let a0 = scan.angle_min_rad;
-    let a1 = scan.beam_angle_rad(n - 1);
-    let (lo, hi) = if a0 <= a1 { (a0, a1) } else { (a1, a0) };
-    samples.iter().all(|&q| {
-        let local = mount.inverse_transform_point(q);
-        let bearing = local.y.atan2(local.x);
-        let r = local.length();
-        let in_fov = (lo..=hi).contains(&bearing)
-            || (lo..=hi).contains(&(bearing + std::f64::consts::TAU))
-            || (lo..=hi).contains(&(bearing - std::f64::consts::TAU));
-        in_fov && r <= scan.range_max_m
-    })
+    coverage: Coverage,
 }
 
 /// Cycle-time statistics for the summary line (microseconds).
@@ -253,6 +208,7 @@ fn intervention_key(i: &Intervention) -> &'static str {
         Intervention::SolverFailed { .. } => "solver_failed",
         Intervention::ClockJump { .. } => "clock_jump",
         Intervention::NonFiniteCommand => "non_finite_command",
+        Intervention::RearUncovered { .. } => "rear_uncovered",
     }
 }
 
@@ -320,8 +276,8 @@ fn main() -> anyhow::Result<()> {
         bail!("unexpected argument `{extra}` (settings are params: -p name:=value)");
     }
     let tp = p.tracker.clone();
-    let forward_zone = zone_samples(&tp, true);
-    let reverse_zone = (tp.limits.min_speed_mps < 0.0).then(|| zone_samples(&tp, false));
+    let zone_ahead = coverage::zone_samples(&tp, true);
+    let zone_behind = coverage::zone_samples(&tp, false);
 
     ctx.run(|node| async move {
         let traj_sub = node.subscription::<TrajectoryMsg>("st_planner/trajectory", Qos::reliable())?;
@@ -457,8 +413,10 @@ fn main() -> anyhow::Result<()> {
                         }
                     };
                     let l = &mut lidars[k];
-                    l.covers_forward = covers(&scan, &mount, &forward_zone);
-                    l.covers_reverse = reverse_zone.as_ref().is_some_and(|z| covers(&scan, &mount, z));
+                    l.coverage = Coverage {
+                        ahead: coverage::covers(&scan, &mount, &zone_ahead),
+                        behind: coverage::covers(&scan, &mount, &zone_behind),
+                    };
                     l.points.clear();
                     l.points.extend(scan.points().map(|(_, q)| mount.transform_point(q)));
                     l.stamp = Some(scan.stamp);
@@ -471,9 +429,10 @@ fn main() -> anyhow::Result<()> {
                     .iter()
                     .filter(|l| l.stamp.is_some_and(|s| now.secs_since(s) <= p.lidar_timeout_s))
                     .collect();
-                let fwd = fresh.iter().any(|l| l.covers_forward);
-                let rev = reverse_zone.is_none() || fresh.iter().any(|l| l.covers_reverse);
-                if fwd && rev {
+                let covered = Coverage::union(fresh.iter().map(|l| l.coverage));
+                // The zone behind is the core's to demand (only while reversing).
+                if covered.ahead {
+                    merged.covers_behind = covered.behind;
                     merged.stamp = fresh.iter().filter_map(|l| l.stamp).min().unwrap_or(now);
                     merged.points_m.clear();
                     for l in &fresh {
@@ -483,7 +442,7 @@ fn main() -> anyhow::Result<()> {
                 } else {
                     edge.uncovered_cycles += 1;
                     logs.warn("uncovered", || format!(
-                        "no fresh lidar covers the direction of motion ({} of 2 fresh): the robot stops when the last covering scan is {} s old",
+                        "no fresh lidar covers the zone ahead ({} of 2 fresh): the robot stops when the last covering scan is {} s old",
                         fresh.len(), tp.safety.scan_timeout_s));
                 }
             }
@@ -507,7 +466,13 @@ fn main() -> anyhow::Result<()> {
                 }
             }
             for i in &out.interventions {
-                logs.warn(intervention_key(i), || format!("intervention: {i:?}"));
+                match i {
+                    Intervention::RearUncovered { reference_speed_mps, command_speed_mps } => {
+                        logs.warn(intervention_key(i), || format!(
+                            "reversing asked (reference {reference_speed_mps:?} m/s, command {command_speed_mps:.2} m/s) but no fresh lidar covers the zone behind: braking instead of reversing blind"))
+                    }
+                    _ => logs.warn(intervention_key(i), || format!("intervention: {i:?}")),
+                }
             }
             for r in &out.rejections {
                 logs.warn(rejection_key(r), || format!("input rejected: {r:?} ({} odometry rejected so far)", state.counters.rejected_odometry));

@@ -101,6 +101,7 @@ pub fn run_with_odometry(
         let obs = ObstaclePoints {
             stamp: now,
             points_m: obstacles(t, &robot),
+            covers_behind: true,
         };
         let reading = *odometry.reading();
         let odom_pose = start.pose.compose(&reading.pose);
