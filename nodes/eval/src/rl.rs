@@ -309,11 +309,36 @@ pub struct RlEnv {
 impl RlEnv {
     pub fn new(params: RlParams) -> Result<Self, RlError> {
         params.validate()?;
+        let lp = Self::loop_params_of(&params);
+        let sim = scene_sim(&params.scene, &lp)?;
+        Ok(Self::on(params, lp, sim))
+    }
+
+    /// An environment on a world of the caller's (a scene written for a test or an
+    /// experiment) instead of the built-in `params.scene`, which is ignored.
+    pub fn with_world(params: RlParams, world: swan_sim::world::World) -> Result<Self, RlError> {
+        params.validate()?;
+        let lp = Self::loop_params_of(&params);
+        let mut sp = lp.sim.clone();
+        sp.scene_file = format!("custom:{}", world.name);
+        let name = world.name.clone();
+        let sim = Sim::new(sp, world).map_err(|source| ProtocolError::Sim {
+            scene: name,
+            source,
+        })?;
+        Ok(Self::on(params, lp, sim))
+    }
+
+    fn loop_params_of(params: &RlParams) -> LoopParams {
         let mut lp = params.loop_params.clone();
         lp.perception = params.perception;
         lp.sim.episode.time_limit_s = params.time_limit_s;
-        let sim = Arc::new(scene_sim(&params.scene, &lp)?);
-        Ok(Self {
+        lp
+    }
+
+    fn on(params: RlParams, lp: LoopParams, sim: Sim) -> Self {
+        let sim = Arc::new(sim);
+        Self {
             params,
             loop_params: Arc::new(lp),
             sim,
@@ -322,7 +347,7 @@ impl RlEnv {
             steps: 0,
             episode_return: 0.0,
             last_metrics: (0, 0),
-        })
+        }
     }
 
     pub fn params(&self) -> &RlParams {

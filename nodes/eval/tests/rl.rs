@@ -82,18 +82,124 @@ fn a_time_out_ends_the_episode_with_the_penalty() {
     assert!(r.truncated && !r.terminated, "{r:?}");
 }
 
-/// Steps episodes of the dense crowd (people walk into the robot too) with time-first
-/// weights until a step with a contact; every step's reward must be what its counters say.
+/// One person whose whole route lies inside the robot's footprint (base_link on the rear
+/// axle, 0.85 m to the front bumper, 0.7 m wide), walking it and reappearing at its start:
+/// the crowd's spawn cannot keep them clear of the robot, so they stand in it from the first
+/// physics step, and come back to it while the robot is near its start.
+const INSIDE: &str = "\
+name: person_in_the_robot
+description: one person spawned inside the robot's footprint at its start
+bounds: [-5, -5, 12, 5]
+pedestrians:
+  - route: [[-0.1, 0], [0.75, 0]]
+    mode: respawn
+    speed_mps: 0.5
+robot:
+  starts: [[0, 0, 0]]
+  goals: [[8.5, 0]]
+  min_start_goal_distance_m: 5.0
+";
+
+/// The collision term comes from the contact events of a step: a step with contact samples
+/// costs -50 more than a plain one, -150 if any was active (the robot faster than v_safe),
+/// and every step's reward is what its counters say. The robot starts at rest with the
+/// person inside it, so the first step has a slow contact.
 #[test]
 fn collisions_are_penalised_by_their_speed() {
-    let mut env = RlEnv::new(RlParams {
-        scene: "test2_crowd".into(),
-        max_consecutive_failures: 1000,
-        ..params(60.0)
-    })
+    let world =
+        swan_sim::world::World::from_yaml(INSIDE, std::path::Path::new("person_in_the_robot.yaml"))
+            .expect("scene");
+    let mut env = RlEnv::with_world(
+        RlParams {
+            max_consecutive_failures: 1000,
+            ..params(20.0)
+        },
+        world,
+    )
+    .expect("env");
+    // Time-first weights: the robot drives at the person rather than wait for it.
+    let aggressive = [1.0, -1.0, -1.0, -1.0, -1.0];
+    env.reset(0).expect("reset");
+    let r = loop {
+        let r = env.step(&aggressive).expect("step");
+        let collision = if r.info.active_contact_samples > 0 {
+            -150.0
+        } else if r.info.contact_samples > 0 {
+            -50.0
+        } else {
+            0.0
+        };
+        let end = match r.info.outcome {
+            Outcome::Running => 0.0,
+            Outcome::Goal => 50.0,
+            Outcome::ControllerFailure | Outcome::TimeOut => -1500.0,
+        };
+        assert_eq!(r.reward, -10.0 + collision + end, "{:?}", r.info);
+        if collision != 0.0 {
+            break r;
+        }
+        assert!(!(r.terminated || r.truncated), "no contact: {:?}", r.info);
+    };
+    // The person stands in the robot from the start, the robot at rest: a slow contact in
+    // the first step, its start counted once, and the -50 term.
+    assert_eq!(r.info.steps, 1, "{:?}", r.info);
+    assert_eq!(
+        (r.info.slow_contact_starts, r.info.active_contact_starts),
+        (1, 0),
+        "{:?}",
+        r.info
+    );
+    assert!(r.info.contact_samples > 0 && r.info.active_contact_samples == 0);
+    assert_eq!(r.reward, -60.0);
+    assert_eq!(r.info.episode_return, -60.0);
+}
+
+/// Five people walking off the robot's straight path to its goal, each reappearing on the
+/// path (at x = 2.5 ... 6.5 m) when they reach the end of their route: a person can turn up
+/// right in front of the robot while it drives at speed, too late for any brake.
+const AMBUSH: &str = "\
+name: ambush
+description: people reappearing on the robot's path
+bounds: [-5, -8, 12, 8]
+pedestrians:
+  - route: [[2.5, 0], [2.5, -4]]
+    mode: respawn
+    speed_mps: 1.0
+  - route: [[3.5, 0], [3.5, 4]]
+    mode: respawn
+    speed_mps: 1.1
+  - route: [[4.5, 0], [4.5, -4]]
+    mode: respawn
+    speed_mps: 1.2
+  - route: [[5.5, 0], [5.5, 4]]
+    mode: respawn
+    speed_mps: 1.3
+  - route: [[6.5, 0], [6.5, -4]]
+    mode: respawn
+    speed_mps: 0.9
+robot:
+  starts: [[0, 0, 0]]
+  goals: [[8.5, 0]]
+  min_start_goal_distance_m: 5.0
+";
+
+/// A contact while the robot is faster than v_safe costs -150 (not -50 as well): episodes of
+/// the ambush scene until a step with an active contact (seed 4 has one at 11 s of sim time
+/// today; more seeds only guard against a planner change moving it).
+#[test]
+fn active_collisions_cost_the_full_term() {
+    let world = swan_sim::world::World::from_yaml(AMBUSH, std::path::Path::new("ambush.yaml"))
+        .expect("scene");
+    let mut env = RlEnv::with_world(
+        RlParams {
+            max_consecutive_failures: 1000,
+            ..params(20.0)
+        },
+        world,
+    )
     .expect("env");
     let aggressive = [1.0, -1.0, -1.0, -1.0, -1.0];
-    let mut found = false;
+    let mut active = None;
     'seeds: for seed in 0..12 {
         env.reset(seed).expect("reset");
         loop {
@@ -111,9 +217,8 @@ fn collisions_are_penalised_by_their_speed() {
                 Outcome::ControllerFailure | Outcome::TimeOut => -1500.0,
             };
             assert_eq!(r.reward, -10.0 + collision + end, "{:?}", r.info);
-            if collision != 0.0 {
-                assert!(r.info.contact_samples >= r.info.active_contact_samples);
-                found = true;
+            if r.info.active_contact_samples > 0 {
+                active = Some(r);
                 break 'seeds;
             }
             if r.terminated || r.truncated {
@@ -121,7 +226,9 @@ fn collisions_are_penalised_by_their_speed() {
             }
         }
     }
-    assert!(found, "no contact in 12 episodes");
+    let r = active.expect("no active contact in 12 episodes");
+    assert!(r.info.contact_samples >= r.info.active_contact_samples);
+    println!("active contact: {:?}", r.info);
 }
 
 #[test]
