@@ -678,8 +678,7 @@ fn lidar_coverage_and_empty_trajectory() -> CaseResult {
         let moved =
             (probe.last().ok_or("no odometry")?.pose.position() - here.pose.position()).length();
         let slowest = probe.cmds.iter().map(|c| c.1.linear.x).fold(0.0, f64::min);
-        // Below 1 mm/s is the solver's noise around a standstill, not reversing.
-        if moved > 0.02 || slowest < -1e-3 || probe.cmds.len() < 50 {
+        if moved > 0.02 || slowest < 0.0 || probe.cmds.len() < 50 {
             return Err(format!(
                 "back-out without the rear lidar: moved {moved:.3} m, slowest command {slowest:.4} m/s, {} commands\n{}",
                 probe.cmds.len(),

@@ -4,9 +4,9 @@
 //! that way ([`zone_samples`], judged by [`covers`] from its mount and its scan's field of
 //! view and range). The node hands the core an obstacle set only when a fresh lidar covers
 //! the zone ahead, flagged with [`Coverage::behind`]; the core needs the zone behind only
-//! while the robot is to reverse ([`needs_behind`]), so a dead rear lidar does not stop a
-//! robot that drives forward, and the robot never reverses on a set that cannot see behind it
-//! (`Intervention::RearUncovered`).
+//! while the robot is to reverse ([`needs_behind`], [`rear_gate`]), so a dead rear lidar does
+//! not stop a robot that drives forward, and the robot never reverses on a set that cannot see
+//! behind it (`Intervention::RearUncovered`), not even by a creep below the threshold.
 
 use crate::params::TrajTrackerParams;
 use crate::safety;
@@ -92,6 +92,37 @@ pub fn needs_behind(reference_speed_mps: Option<f64>, command_speed_mps: Option<
         || command_speed_mps.is_some_and(|v| v < REVERSING_MPS)
 }
 
+/// What the coverage behind allows this cycle's command.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum RearGate {
+    /// Send the command as it is.
+    Pass,
+    /// The command creeps backwards below [`REVERSING_MPS`] (the MPC easing off a standstill
+    /// towards a reversing reference): send speed 0 instead, a step smaller than any rate
+    /// limit. Without it, such creeps alternate with standstill and the robot inches back.
+    HoldAtZero,
+    /// Reversing is asked and nothing covers the zone behind: brake.
+    Brake,
+}
+
+/// The rule of the zone behind for one cycle: with it covered anything goes; without it the
+/// robot neither reverses ([`needs_behind`]: brake) nor creeps backwards (hold at 0).
+pub fn rear_gate(
+    covers_behind: bool,
+    reference_speed_mps: Option<f64>,
+    command_speed_mps: f64,
+) -> RearGate {
+    if covers_behind {
+        RearGate::Pass
+    } else if needs_behind(reference_speed_mps, Some(command_speed_mps)) {
+        RearGate::Brake
+    } else if command_speed_mps < 0.0 {
+        RearGate::HoldAtZero
+    } else {
+        RearGate::Pass
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -173,6 +204,20 @@ mod tests {
             }
         );
         assert_eq!(Coverage::union([]), Coverage::default());
+    }
+
+    #[test]
+    fn the_gate_brakes_reversing_and_holds_creeping_without_rear_coverage() {
+        use RearGate::*;
+        // Covered behind: whatever the reference and the command.
+        assert_eq!(rear_gate(true, Some(-0.3), -0.3), Pass);
+        // Not covered: forward driving passes, reversing brakes, a creep is held at 0.
+        assert_eq!(rear_gate(false, Some(0.8), 0.6), Pass);
+        assert_eq!(rear_gate(false, None, 0.0), Pass);
+        assert_eq!(rear_gate(false, Some(-0.3), 0.0), Brake);
+        assert_eq!(rear_gate(false, Some(0.0), -0.2), Brake);
+        assert_eq!(rear_gate(false, Some(-1e-4), -9e-4), HoldAtZero);
+        assert_eq!(rear_gate(false, None, -1e-12), HoldAtZero);
     }
 
     #[test]

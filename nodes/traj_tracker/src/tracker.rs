@@ -748,15 +748,15 @@ pub fn update(
     }
 
     // --- Coverage behind: needed only while the reference or the command reverses.
-    if let (Some((v, _)), Some(obs)) = (desired, state.obstacles.as_ref())
-        && !obs.covers_behind
-    {
+    if let (Some(cmd), Some(obs)) = (desired.as_mut(), state.obstacles.as_ref()) {
         let reference_speed = debug.reference.map(|r| r.speed_mps);
-        if coverage::needs_behind(reference_speed, Some(v)) {
-            interventions.push(Intervention::RearUncovered {
+        match coverage::rear_gate(obs.covers_behind, reference_speed, cmd.0) {
+            coverage::RearGate::Pass => {}
+            coverage::RearGate::HoldAtZero => cmd.0 = 0.0,
+            coverage::RearGate::Brake => interventions.push(Intervention::RearUncovered {
                 reference_speed_mps: reference_speed,
-                command_speed_mps: v,
-            });
+                command_speed_mps: cmd.0,
+            }),
         }
     }
 

@@ -492,11 +492,8 @@ fn reversing_needs_rear_coverage() {
     let tr = back_out(&params, 200, |_| false);
     assert!(tr.outputs.iter().any(rear_uncovered));
     for (i, o) in tr.outputs.iter().enumerate() {
-        // Solver noise around a standstill (|v| ~ 1e-12) is not reversing.
-        assert!(
-            speed_of(o) > swan_traj_tracker::coverage::REVERSING_MPS,
-            "reversed blind at cycle {i}: {o:?}"
-        );
+        // Not even by a creep (the MPC easing off towards the reversing reference).
+        assert!(speed_of(o) >= 0.0, "reversed blind at cycle {i}: {o:?}");
         if rear_uncovered(o) {
             assert_eq!(o.mode, Mode::Braking);
         }
@@ -518,11 +515,7 @@ fn reversing_needs_rear_coverage() {
     for (i, o) in tr.outputs.iter().enumerate().skip(lost_at) {
         let v = speed_of(o);
         if stopped {
-            // Solver noise around a standstill (|v| ~ 1e-9) is not reversing.
-            assert!(
-                v > swan_traj_tracker::coverage::REVERSING_MPS,
-                "cycle {i}: {v}"
-            );
+            assert!(v >= 0.0, "cycle {i}: {v}");
             continue;
         }
         assert!(v >= prev - 1e-12 && v <= 0.0, "cycle {i}: {prev} -> {v}");
