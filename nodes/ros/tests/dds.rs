@@ -673,6 +673,9 @@ fn swan_to_cyclone<M: RosMessage + PartialEq>(
             .wait_for_subscriptions(1, WAIT)
             .await
             .map_err(|e| e.to_string())?;
+        // Our side has matched Cyclone's reader; its side must have matched us too, or the
+        // first samples are not for it (volatile durability).
+        sub.wait_for_stderr("matched", WAIT)?;
         for m in &sent {
             publisher
                 .publish(m.clone())

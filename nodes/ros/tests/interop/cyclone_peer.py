@@ -176,6 +176,15 @@ def main() -> int:
     )
     if a.role == "sub":
         reader = DataReader(dp, topic, qos=qos)
+        # A volatile reader takes only what a writer sends after the reader has matched it,
+        # so tell the test when that is (on a loaded machine the two sides of discovery can
+        # finish far apart).
+        while reader.get_subscription_matched_status().current_count < 1:
+            if time.monotonic() > deadline:
+                print(f"timeout: no writer matched on {a.topic}", file=sys.stderr)
+                return 1
+            time.sleep(0.01)
+        print("matched", file=sys.stderr, flush=True)
         got = 0
         while got < a.count:
             if time.monotonic() > deadline:
