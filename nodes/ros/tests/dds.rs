@@ -357,36 +357,6 @@ fn remap_and_namespace() -> CaseResult {
     expect_success(&mut talker, s)
 }
 
-/// Two named network namespaces joined by a veth pair stand in for the NUC and the Orin NX;
-/// removed when the case ends, however it ends.
-struct Hosts {
-    names: [String; 2],
-}
-
-impl Drop for Hosts {
-    fn drop(&mut self) {
-        for n in &self.names {
-            let _ = Command::new("ip").args(["netns", "delete", n]).status();
-        }
-    }
-}
-
-fn ip(args: &[&str]) -> CaseResult {
-    let o = Command::new("ip")
-        .args(args)
-        .output()
-        .map_err(|e| format!("ip: {e}"))?;
-    if o.status.success() {
-        Ok(())
-    } else {
-        Err(format!(
-            "ip {}: {}",
-            args.join(" "),
-            String::from_utf8_lossy(&o.stderr)
-        ))
-    }
-}
-
 fn two_hosts() -> CaseResult {
     let tag = std::process::id();
     let hosts = Hosts {

@@ -24,7 +24,7 @@ mod support;
 
 use std::io::Write as _;
 use std::path::Path;
-use std::process::{Command, ExitCode};
+use std::process::ExitCode;
 use std::time::{Duration, Instant};
 
 use support::*;
@@ -121,36 +121,6 @@ const STABLE: &[Case] = &[CASES[0]];
 
 // ---------------------------------------------------------------------------------------------
 // The two hosts (in the harness's namespace)
-
-/// Two named network namespaces joined by a veth pair; removed when the case ends, however
-/// it ends (the veth pair goes with them).
-struct Hosts {
-    names: [String; 2],
-}
-
-impl Drop for Hosts {
-    fn drop(&mut self) {
-        for n in &self.names {
-            let _ = Command::new("ip").args(["netns", "delete", n]).status();
-        }
-    }
-}
-
-fn ip(args: &[&str]) -> CaseResult {
-    let o = Command::new("ip")
-        .args(args)
-        .output()
-        .map_err(|e| format!("ip: {e}"))?;
-    if o.status.success() {
-        Ok(())
-    } else {
-        Err(format!(
-            "ip {}: {}",
-            args.join(" "),
-            String::from_utf8_lossy(&o.stderr)
-        ))
-    }
-}
 
 fn short_cut() -> CaseResult {
     two_computers("short")

@@ -419,3 +419,34 @@ pub fn rerun_bench_isolated(role: &str, tag: &str) -> Result<(), String> {
         Ok(_) => Err(format!("{tag} {role} failed: {status:?}")),
     }
 }
+
+/// Two named network namespaces joined by a veth pair, standing in for the NUC and the Orin
+/// NX; removed when the case ends, however it ends (the veth pair goes with them).
+pub struct Hosts {
+    pub names: [String; 2],
+}
+
+impl Drop for Hosts {
+    fn drop(&mut self) {
+        for n in &self.names {
+            let _ = Command::new("ip").args(["netns", "delete", n]).status();
+        }
+    }
+}
+
+/// Runs `ip ARGS`; its stderr is the error when it fails.
+pub fn ip(args: &[&str]) -> CaseResult {
+    let o = Command::new("ip")
+        .args(args)
+        .output()
+        .map_err(|e| format!("ip: {e}"))?;
+    if o.status.success() {
+        Ok(())
+    } else {
+        Err(format!(
+            "ip {}: {}",
+            args.join(" "),
+            String::from_utf8_lossy(&o.stderr)
+        ))
+    }
+}
