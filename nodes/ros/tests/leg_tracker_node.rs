@@ -51,17 +51,7 @@ fn param_lines(text: &str) -> Vec<String> {
 fn params_file_is_complete_and_valid() -> CaseResult {
     let file = repo_root().join("params/leg_tracker.yaml");
     let file = file.to_string_lossy();
-    let check = Command::new(bin("leg_tracker"))
-        .args(["--check-params", "--ros-args", "--params-file", &file])
-        .output()
-        .map_err(|e| e.to_string())?;
-    if !check.status.success() {
-        return Err(format!(
-            "--check-params refused {file}: {}\n{}",
-            check.status,
-            String::from_utf8_lossy(&check.stderr)
-        ));
-    }
+    check_params_file("leg_tracker")?;
     let dump = Command::new(bin("leg_tracker"))
         .arg("--dump-params")
         .output()

@@ -50,17 +50,7 @@ fn params_file() -> String {
 
 fn params_file_is_the_dump_and_is_accepted() -> CaseResult {
     let file = params_file();
-    let check = Command::new(bin("local_maps"))
-        .args(["--check-params", "--ros-args", "--params-file", &file])
-        .output()
-        .map_err(|e| e.to_string())?;
-    if !check.status.success() {
-        return Err(format!(
-            "--check-params refused {file}: {}{}",
-            String::from_utf8_lossy(&check.stdout),
-            String::from_utf8_lossy(&check.stderr)
-        ));
-    }
+    check_params_file("local_maps")?;
     // The file is the defaults' dump under a header comment: it cannot drift from the code.
     let dump = Command::new(bin("local_maps"))
         .arg("--dump-params")

@@ -497,18 +497,7 @@ fn local_goal_along_the_plan() -> CaseResult {
 }
 
 fn params_file_is_accepted_and_complete() -> CaseResult {
-    let file = repo_root().join("params/st_planner.yaml");
-    let file = file.to_string_lossy();
-    let check = std::process::Command::new(bin("st_planner"))
-        .args(["--check-params", "--ros-args", "--params-file", &file])
-        .output()
-        .map_err(err)?;
-    if !check.status.success() {
-        return Err(format!(
-            "--check-params refused {file}: {}",
-            String::from_utf8_lossy(&check.stderr)
-        ));
-    }
+    check_params_file("st_planner")?;
     // Every key with its default: the file, comments aside, is what --dump-params prints.
     let dump = std::process::Command::new(bin("st_planner"))
         .arg("--dump-params")

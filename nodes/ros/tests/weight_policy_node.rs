@@ -364,18 +364,7 @@ fn bad_model() -> CaseResult {
 }
 
 fn params_file_is_accepted_and_complete() -> CaseResult {
-    let file = repo_root().join("params/weight_policy.yaml");
-    let file = file.to_string_lossy();
-    let check = std::process::Command::new(bin("weight_policy"))
-        .args(["--check-params", "--ros-args", "--params-file", &file])
-        .output()
-        .map_err(err)?;
-    if !check.status.success() {
-        return Err(format!(
-            "--check-params refused {file}: {}",
-            String::from_utf8_lossy(&check.stderr)
-        ));
-    }
+    check_params_file("weight_policy")?;
     let bad = std::process::Command::new(bin("weight_policy"))
         .args([
             "--check-params",

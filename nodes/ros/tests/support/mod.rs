@@ -450,3 +450,23 @@ pub fn ip(args: &[&str]) -> CaseResult {
         ))
     }
 }
+
+/// `NODE --check-params` on `params/NODE.yaml`; the node's output is the error if it refuses.
+pub fn check_params_file(node: &str) -> CaseResult {
+    let file = repo_root().join(format!("params/{node}.yaml"));
+    let file = file.to_string_lossy();
+    let check = Command::new(bin(node))
+        .args(["--check-params", "--ros-args", "--params-file", &file])
+        .output()
+        .map_err(|e| format!("{node}: {e}"))?;
+    if check.status.success() {
+        Ok(())
+    } else {
+        Err(format!(
+            "--check-params refused {file}: {}\n{}{}",
+            check.status,
+            String::from_utf8_lossy(&check.stdout),
+            String::from_utf8_lossy(&check.stderr)
+        ))
+    }
+}
