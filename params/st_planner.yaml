@@ -82,4 +82,9 @@ st_planner:
         recovery_after_failures: 5
         recovery_distance_m: 0.8
         recovery_speed_mps: 0.3
+        # Stall recovery: standing (within stall_distance_m) this long with a forward plan
+        # backs out as above, s (0: never). Ends the deadlock where the tracker's safety stop
+        # holds the robot for something the plan passes closer than the stop zone allows.
+        stall_timeout_s: 5.0
+        stall_distance_m: 0.1   # m
     use_sim_time: false

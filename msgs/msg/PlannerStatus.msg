@@ -8,6 +8,7 @@ uint8 NEW_GOAL=2             # a new goal or global path arrived
 uint8 TRACKING_ERROR=3       # the robot left the plan by more than the tracking threshold
 uint8 PERIODIC=4             # the plan is older than the replan period
 uint8 PLAN_EXHAUSTED=5       # the current plan's end is near and the goal is not reached
+uint8 STALLED=6              # the robot stood still while its plan asked it to move: backing out
 
 std_msgs/Header header   # stamp: when the cycle started
 bool success             # true if a trajectory was found and published

@@ -144,6 +144,7 @@ impl PlannerStatus {
     pub const TRACKING_ERROR: u8 = 3;
     pub const PERIODIC: u8 = 4;
     pub const PLAN_EXHAUSTED: u8 = 5;
+    pub const STALLED: u8 = 6;
 }
 
 /// `swan_msgs/EpisodeEvent`: an event of a simulated episode on `/sim/events`.
@@ -223,6 +224,7 @@ mod tests {
                 ("TRACKING_ERROR", PlannerStatus::TRACKING_ERROR.into()),
                 ("PERIODIC", PlannerStatus::PERIODIC.into()),
                 ("PLAN_EXHAUSTED", PlannerStatus::PLAN_EXHAUSTED.into()),
+                ("STALLED", PlannerStatus::STALLED.into()),
             ])
         );
         assert_eq!(

@@ -230,6 +230,7 @@ fn reason_code(r: Option<ReplanReason>) -> u8 {
         Some(ReplanReason::Initial | ReplanReason::NewGoal) => S::NEW_GOAL,
         Some(ReplanReason::TrackingError) => S::TRACKING_ERROR,
         Some(ReplanReason::PlanExhausted) => S::PLAN_EXHAUSTED,
+        Some(ReplanReason::Stalled) => S::STALLED,
         Some(ReplanReason::Periodic) | None => S::PERIODIC,
     }
 }

@@ -194,6 +194,14 @@ pub struct ReplanParams {
     pub recovery_distance_m: f64,
     /// Peak speed while backing out, m/s.
     pub recovery_speed_mps: f64,
+    /// Stall recovery: the robot within `stall_distance_m` of where it stood this long while
+    /// it had a forward plan (not braking) and the goal was not reached, seconds, counts as
+    /// blocked and backs out as above. It catches the tracker's safety stop holding the robot
+    /// for an obstacle the plan passes closer than the tracker's stop zone allows (a door
+    /// jamb beside the bumper), which no replan changes. 0 disables it.
+    pub stall_timeout_s: f64,
+    /// Movement that ends a stall, metres.
+    pub stall_distance_m: f64,
 }
 
 impl Default for ReplanParams {
@@ -212,6 +220,8 @@ impl Default for ReplanParams {
             recovery_after_failures: 5,
             recovery_distance_m: 0.8,
             recovery_speed_mps: 0.3,
+            stall_timeout_s: 5.0,
+            stall_distance_m: 0.1,
         }
     }
 }
@@ -399,6 +409,8 @@ impl NodeParams for StPlannerParams {
             5.0,
         )?;
         check_range("replan.recovery_speed_mps", r.recovery_speed_mps, 0.01, 2.0)?;
+        check_range("replan.stall_timeout_s", r.stall_timeout_s, 0.0, 600.0)?;
+        check_range("replan.stall_distance_m", r.stall_distance_m, 0.0, 10.0)?;
         Ok(())
     }
 }

@@ -107,6 +107,8 @@ pub enum ReplanReason {
     Periodic,
     /// The current plan ended short of the goal, or is a braking plan.
     PlanExhausted,
+    /// The robot stood still for `replan.stall_timeout_s` with a forward plan: backing out.
+    Stalled,
 }
 
 /// Why a replan's result was rejected.
@@ -187,6 +189,7 @@ impl ReplanReason {
             ReplanReason::TrackingError => "tracking_error",
             ReplanReason::Periodic => "periodic",
             ReplanReason::PlanExhausted => "plan_exhausted",
+            ReplanReason::Stalled => "stalled",
         }
     }
 }
@@ -302,6 +305,9 @@ pub struct PlannerState {
     weights_received: bool,
     last_replan: Option<Time>,
     consecutive_failures: u32,
+    /// Since when, and where, the robot has stood with a forward plan (see
+    /// `replan.stall_timeout_s`).
+    stall: Option<(Time, DVec2)>,
     /// Totals since start, for diagnostics.
     pub total_replans: u64,
     pub total_failures: u64,
@@ -318,6 +324,7 @@ impl PlannerState {
             weights_received: false,
             last_replan: None,
             consecutive_failures: 0,
+            stall: None,
             total_replans: 0,
             total_failures: 0,
             total_rejected_inputs: 0,
@@ -416,36 +423,93 @@ pub fn first_collision_directed(
                 heading = -heading;
             }
         }
-        let p = st.position_m;
         let rel = t - from_s;
-        if rel <= people_horizon_s {
-            for &(id, person) in people {
-                let c = person.at(rel);
-                let (d, _, _) = fp.person_distance(p, heading, c, person.radius_m);
-                if d < margin {
-                    return Some(Collision {
-                        time_s: rel,
-                        clearance_m: d,
-                        with_person: Some(id),
-                        position_m: p,
-                    });
-                }
-            }
+        let c = collision_at(
+            &fp,
+            margin,
+            st.position_m,
+            heading,
+            rel,
+            rel <= people_horizon_s,
+            people,
+            field,
+        );
+        if c.is_some() {
+            return c;
         }
-        for &o in &fp.circle_offsets_m {
-            let (dist, _) = field.distance_and_gradient(p + o * heading);
-            let d = dist - fp.circle_radius_m;
-            if d < margin || dist.is_nan() {
+    }
+    None
+}
+
+/// The footprint at `p` facing `heading` against the people (moved `rel` seconds, checked
+/// only if `with_people`) and the static field: one sample of [`first_collision_directed`].
+#[allow(clippy::too_many_arguments)]
+fn collision_at(
+    fp: &FootprintModel,
+    margin: f64,
+    p: DVec2,
+    heading: DVec2,
+    rel: f64,
+    with_people: bool,
+    people: &[(u64, MovingDisc)],
+    field: &dyn DistanceField,
+) -> Option<Collision> {
+    if with_people {
+        for &(id, person) in people {
+            let c = person.at(rel);
+            let (d, _, _) = fp.person_distance(p, heading, c, person.radius_m);
+            if d < margin {
                 return Some(Collision {
                     time_s: rel,
                     clearance_m: d,
-                    with_person: None,
+                    with_person: Some(id),
                     position_m: p,
                 });
             }
         }
     }
+    for &o in &fp.circle_offsets_m {
+        let (dist, _) = field.distance_and_gradient(p + o * heading);
+        let d = dist - fp.circle_radius_m;
+        if d < margin || dist.is_nan() {
+            return Some(Collision {
+                time_s: rel,
+                clearance_m: d,
+                with_person: None,
+                position_m: p,
+            });
+        }
+    }
     None
+}
+
+/// Where every candidate plan from `head` fails [`first_collision`] at its first sample: the
+/// start pose itself (the heading that check gives the start) is in collision.
+fn start_collision(
+    params: &StPlannerParams,
+    head: &BoundaryState,
+    start_heading: DVec2,
+    people: &[(u64, MovingDisc)],
+    field: &dyn DistanceField,
+) -> Option<Collision> {
+    let speed = head.velocity_mps.length();
+    let heading = if speed >= params.heading_speed_eps_mps {
+        head.velocity_mps / speed
+    } else if start_heading.length() > 0.5 {
+        start_heading.normalize()
+    } else {
+        DVec2::X
+    };
+    collision_at(
+        &FootprintModel::new(params),
+        params.replan.collision_margin_m,
+        head.position_m,
+        heading,
+        0.0,
+        params.replan.collision_horizon_s >= 0.0,
+        people,
+        field,
+    )
 }
 
 /// A trajectory that decelerates from `robot`'s velocity along its direction at `decel_mps2`
@@ -681,6 +745,12 @@ impl Planner {
             return Self::output(state, status);
         }
 
+        if let Some(out) =
+            Self::stall_recovery(params, state, &mut status, &robot, &people, &input, goal)
+        {
+            return out;
+        }
+
         // Triggers from the current plan.
         let mut tracking_ok = false;
         if let Some(plan) = &state.plan {
@@ -756,6 +826,27 @@ impl Planner {
             velocity_mps: goal.end_velocity(),
             acceleration_mps2: DVec2::ZERO,
         };
+        // The robot pressed against a wall or a person: each candidate would be optimised only
+        // to fail the collision check at t = 0 (in an open-loop bag replay, most cycles).
+        if let Some(c) = start_collision(params, &head, robot_heading, &people, input.field) {
+            return Self::fail(
+                params,
+                state,
+                status,
+                FailureReason::InCollision {
+                    time_s: c.time_s,
+                    clearance_m: c.clearance_m,
+                    with_person: c.with_person,
+                    position_m: c.position_m,
+                },
+                &robot,
+                robot_heading,
+                &people,
+                &input,
+                goal,
+                tail,
+            );
+        }
         let discs: Vec<MovingDisc> = people.iter().map(|(_, d)| *d).collect();
         let weights = state.weights;
 
@@ -932,6 +1023,67 @@ impl Planner {
         }
         status.consecutive_failures = state.consecutive_failures;
         Self::output(state, status)
+    }
+
+    /// Watches for a stall (standing with a forward plan) and, once it has lasted
+    /// `replan.stall_timeout_s`, backs out; `Some` is this cycle's output then.
+    #[allow(clippy::too_many_arguments)]
+    fn stall_recovery(
+        params: &StPlannerParams,
+        state: &mut PlannerState,
+        status: &mut PlannerStatus,
+        robot: &RobotState,
+        people: &[(u64, MovingDisc)],
+        input: &PlannerInput<'_>,
+        goal: Goal,
+    ) -> Option<PlannerOutput> {
+        let r = &params.replan;
+        let here = robot.pose.position();
+        let forward_plan = state
+            .plan
+            .as_ref()
+            .is_some_and(|p| !p.braking && !p.reverse);
+        if r.stall_timeout_s <= 0.0 || !forward_plan {
+            state.stall = None;
+            return None;
+        }
+        let now = input.now;
+        match state.stall {
+            Some((since, at)) if (here - at).length() <= r.stall_distance_m && now >= since => {
+                if secs_between(now, since) < r.stall_timeout_s {
+                    return None;
+                }
+            }
+            _ => {
+                state.stall = Some((now, here));
+                return None;
+            }
+        }
+        // Stalled: whatever happens now, the next stall is timed afresh.
+        state.stall = Some((now, here));
+        let trajectory = back_out(params, robot, people, input, &goal)?;
+        status.replan_reason = Some(ReplanReason::Stalled);
+        status.source = PlanSource::Optimised;
+        status.success = true;
+        status.recovering = true;
+        state.last_replan = Some(now);
+        state.total_replans += 1;
+        state.consecutive_failures = 0;
+        status.consecutive_failures = 0;
+        state.plan = Some(Plan {
+            trajectory,
+            goal,
+            tail: BoundaryState {
+                position_m: goal.position_m,
+                velocity_mps: goal.end_velocity(),
+                acceleration_mps2: DVec2::ZERO,
+            },
+            waypoints: Vec::new(),
+            durations: Vec::new(),
+            braking: false,
+            reverse: true,
+        });
+        Some(Self::output(state, status.clone()))
     }
 
     /// Keeps the previous plan if it is still collision-free; else, after

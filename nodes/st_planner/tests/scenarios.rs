@@ -921,3 +921,142 @@ fn no_back_out_while_a_person_blocks_the_way() {
         assert!(!out.status.recovering, "cycle {k}: {:?}", out.status);
     }
 }
+
+#[test]
+fn start_in_collision_fails_at_once_without_optimising() {
+    let params = StPlannerParams::default();
+    let goal = Some(Goal::stop_at(DVec2::new(8.0, 0.0)));
+    // The robot's nose inside the corridor's wall (at rest, yaw 90 degrees, 1.4 m from the wall
+    // plane at y = 1.5): its footprint overlaps the wall.
+    let world = World::new(corridor(), vec![]);
+    let robot = robot_at(0.0, 1.2, std::f64::consts::FRAC_PI_2, 0.0);
+    let mut state = PlannerState::default();
+    let out = Planner::update(&params, &mut state, world.input(Time::ZERO, robot, goal));
+    assert_eq!(out.status.replan_reason, Some(ReplanReason::Initial));
+    match out.status.failure {
+        Some(FailureReason::InCollision {
+            time_s,
+            with_person: None,
+            clearance_m,
+            ..
+        }) => {
+            assert_eq!(time_s, 0.0);
+            assert!(clearance_m < params.replan.collision_margin_m);
+        }
+        other => panic!("{other:?}"),
+    }
+    assert_eq!(
+        out.status.iterations, 0,
+        "no optimisation: {:?}",
+        out.status
+    );
+    assert_eq!(out.status.source, PlanSource::Braking);
+
+    // A person standing on the robot's front, in the open: the same, naming the person.
+    let robot = robot_at(0.0, 0.0, 0.0, 0.0);
+    let world = World::new(corridor(), vec![person(7, 0.6, 0.0, 0.0, 0.0)]);
+    let mut state = PlannerState::default();
+    let out = Planner::update(&params, &mut state, world.input(Time::ZERO, robot, goal));
+    assert!(
+        matches!(
+            out.status.failure,
+            Some(FailureReason::InCollision {
+                with_person: Some(7),
+                time_s: 0.0,
+                ..
+            })
+        ),
+        "{:?}",
+        out.status
+    );
+    assert_eq!(out.status.iterations, 0);
+
+    // Clear of both (the person 3 m ahead, off the path's side): it plans.
+    let world = World::new(corridor(), vec![person(7, 3.0, -1.0, 0.0, 0.0)]);
+    let mut state = PlannerState::default();
+    let out = Planner::update(&params, &mut state, world.input(Time::ZERO, robot, goal));
+    assert!(out.status.success, "{:?}", out.status);
+    assert!(out.status.iterations > 0);
+}
+
+/// Holds the robot at `robot` (as the tracker's safety stop would) for `seconds` at 10 Hz;
+/// returns the time of the first `Stalled` replan and its trajectory.
+fn held_in_place(
+    params: &StPlannerParams,
+    world: &World,
+    robot: RobotState,
+    goal: Goal,
+    seconds: f64,
+) -> Option<(f64, PolyTrajectory)> {
+    let mut state = PlannerState::default();
+    for k in 0..(seconds / 0.1) as usize {
+        let now = Time::from_secs_f64(k as f64 * 0.1);
+        let out = Planner::update(params, &mut state, world.input(now, robot, Some(goal)));
+        assert!(!out.status.goal_reached);
+        if out.status.replan_reason == Some(ReplanReason::Stalled) {
+            assert!(
+                out.status.recovering && out.status.success,
+                "{:?}",
+                out.status
+            );
+            return Some((now.as_secs_f64(), out.trajectory.expect("back-out arc")));
+        }
+    }
+    None
+}
+
+#[test]
+fn held_at_rest_with_a_forward_plan_backs_out_after_the_stall_timeout() {
+    let params = StPlannerParams::default();
+    let timeout = params.replan.stall_timeout_s;
+    assert!(timeout > 0.0);
+    let world = World::new(corridor(), vec![]);
+    let goal = Goal::stop_at(DVec2::new(10.0, 0.0));
+    let robot = robot_at(0.0, 0.0, 0.0, 0.0);
+    let (t, tr) = held_in_place(&params, &world, robot, goal, timeout + 3.0).expect("stalled");
+    assert!(
+        t >= timeout - 1e-9 && t <= timeout + 0.25,
+        "stall detected at {t} s (timeout {timeout} s)"
+    );
+    // The arc reverses: its velocity points against the robot's heading.
+    let mid = tr.eval_rel(0.5 * tr.duration_s());
+    assert!(
+        mid.velocity_mps.dot(robot.pose.heading()) < -0.05,
+        "{mid:?}"
+    );
+
+    // Disabled: never.
+    let mut off = params.clone();
+    off.replan.stall_timeout_s = 0.0;
+    assert!(held_in_place(&off, &world, robot, goal, timeout + 3.0).is_none());
+
+    // A person standing just behind the robot: no room to back out, so no stall recovery.
+    let blocked = World::new(corridor(), vec![person(3, -0.7, 0.0, 0.0, 0.0)]);
+    assert!(held_in_place(&params, &blocked, robot, goal, timeout + 3.0).is_none());
+}
+
+#[test]
+fn a_robot_that_follows_its_plan_never_stalls() {
+    let params = StPlannerParams::default();
+    let world = World::new(corridor(), vec![]);
+    let goal = Goal::stop_at(DVec2::new(12.0, 0.0));
+    let mut state = PlannerState::default();
+    let mut robot = robot_at(0.0, 0.0, 0.0, 0.0);
+    let mut reached = false;
+    for k in 0..300 {
+        let now = Time::from_secs_f64(k as f64 * 0.1);
+        let out = Planner::update(&params, &mut state, world.input(now, robot, Some(goal)));
+        assert_ne!(out.status.replan_reason, Some(ReplanReason::Stalled));
+        if out.status.goal_reached {
+            reached = true;
+            break;
+        }
+        let tr = out.trajectory.expect("plan");
+        robot = robot_from(&tr, secs(now) + 0.1 - secs(tr.start_time));
+    }
+    assert!(reached);
+}
+
+fn secs(t: Time) -> f64 {
+    t.as_secs_f64()
+}

@@ -514,6 +514,7 @@ fn reason_code(r: ReplanReason) -> u8 {
         ReplanReason::TrackingError => StatusMsg::TRACKING_ERROR,
         ReplanReason::Periodic => StatusMsg::PERIODIC,
         ReplanReason::PlanExhausted => StatusMsg::PLAN_EXHAUSTED,
+        ReplanReason::Stalled => StatusMsg::STALLED,
     }
 }
 
