@@ -12,6 +12,7 @@ local_maps:
     - scan_rear
     base_frame: base_link
     scan_timeout_s: 0.5
+    pair_window_s: 0.05
     tf_wait_s: 0.2
     tf_history_s: 5.0
     people_timeout_s: 0.5

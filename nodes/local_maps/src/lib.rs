@@ -21,6 +21,7 @@
 //! ```
 
 pub mod costmap;
+pub mod cycle;
 pub mod distance;
 pub mod observation;
 pub mod params;
@@ -28,6 +29,7 @@ pub mod pipeline;
 pub mod raster;
 
 pub use costmap::{RollingCostmap, ScanInput, ScanStats};
+pub use cycle::{Cycle, ScanCycle};
 pub use distance::SignedDistanceField;
 pub use observation::{
     BLACK, EncodeStats, GREY, OBS_CELLS, OBS_RESOLUTION_M, ObservationError, ObservationMaps,

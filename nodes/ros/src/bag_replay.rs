@@ -7,7 +7,8 @@
 //! 1. **sense** (the calling thread): reads and decodes the bag, keeps the transform tree and
 //!    odometry, runs the leg tracker and the local maps' costmap and distance field, encodes
 //!    `/people` and `/local_costmap`;
-//! 2. **plan**: `Planner::update` after each front scan, encodes its status and trajectory;
+//! 2. **plan**: `Planner::update` after each maps update (a cycle of both lidars' scans,
+//!    grouped as the `local_maps` node groups them), encodes its status and trajectory;
 //! 3. **write**: the observation maps (`I_s` draws the planner's latest trajectory, so they
 //!    wait for the planner's previous cycle), the digest, and the output bag.
 //!
@@ -26,10 +27,10 @@ use std::sync::mpsc::{Receiver, SyncSender, sync_channel};
 use swan_bag::{
     BagReader, BagWriter, Filter, Message, QosProfile, TopicId, TopicSpec, WriterOptions,
 };
-use swan_common::{DVec2, GridMap, Person, PolyTrajectory, Pose2, Time};
+use swan_common::{DVec2, GridMap, Person, PolyTrajectory, Pose2, Scan, Time};
 use swan_leg_tracker::LegTrackerParams;
 use swan_local_maps::{
-    LocalMapsInput, LocalMapsParams, LocalMapsState, ObservationMaps, ScanInput,
+    Cycle, LocalMapsInput, LocalMapsParams, LocalMapsState, ObservationMaps, ScanCycle, ScanInput,
     SignedDistanceField,
 };
 use swan_msgs::RosMessage;
@@ -58,9 +59,19 @@ pub const OUTPUTS: &[&str] = &[
     "/st_planner/status",
 ];
 
-/// Items a stage may run ahead of the next one: enough to ride out one slow planner cycle,
-/// small enough to keep memory bounded (a costmap and a distance field per front scan).
-const QUEUE: usize = 64;
+/// A lidar silent this long no longer holds the other's cycles back, s: the `local_maps`
+/// node's default `scan_timeout_s`.
+const SCAN_TIMEOUT_S: f64 = 0.5;
+/// Scans this close pair into one maps update, s: the `local_maps` node's default
+/// `pair_window_s`.
+const PAIR_WINDOW_S: f64 = 0.05;
+
+/// Items a stage may run ahead of the next one. A scan cycle is about 17 items (the inputs
+/// pass through every stage), so this is about 15 cycles: enough for the sense stage to run on
+/// through the planner's slow (cold, detour) cycles instead of waiting, which on a closed-loop
+/// bag lifted the replay from 50x to 64x real time on two cores (64 items: 4 cycles); small
+/// enough to keep memory bounded (a costmap and a distance field per cycle: 23 MB resident).
+const QUEUE: usize = 256;
 
 /// The cores' params.
 #[derive(Debug, Clone, Default)]
@@ -247,6 +258,10 @@ struct Sense<'p> {
     odom: OdomHistory,
     pending_goal: Option<(Time, String, Pose2)>,
     rejected: BTreeMap<String, u64>,
+    /// Scans with their mount and the robot pose at their stamp, grouped into update cycles.
+    cycles: ScanCycle<(Scan, Pose2, Pose2)>,
+    /// The leg tracker's latest people and their stamp.
+    people: (Arc<Vec<Person>>, Time),
 }
 
 impl<'p> Sense<'p> {
@@ -260,6 +275,8 @@ impl<'p> Sense<'p> {
             odom: OdomHistory::default(),
             pending_goal: None,
             rejected: BTreeMap::new(),
+            cycles: ScanCycle::new(2, SCAN_TIMEOUT_S, PAIR_WINDOW_S),
+            people: (Arc::new(Vec::new()), Time::ZERO),
         })
     }
 
@@ -269,6 +286,102 @@ impl<'p> Sense<'p> {
         if *n <= 5 {
             log::warn!("{topic}: {why} (left out)");
         }
+    }
+
+    /// The maps update of one scan cycle (both lidars, as the `local_maps` node pairs them),
+    /// then the planner's cycle on its distance field.
+    fn update_cycle(
+        &mut self,
+        t: Time,
+        cycle: Cycle<(Scan, Pose2, Pose2)>,
+        emit: &mut dyn FnMut(Item) -> anyhow::Result<()>,
+    ) -> anyhow::Result<()> {
+        let p = self.p;
+        let odom_frame = &p.leg.odom_frame_id;
+        let stamp = cycle.stamp;
+        let Some(pose) = cycle
+            .scans
+            .iter()
+            .max_by_key(|(_, (scan, _, _))| scan.stamp)
+            .map(|(_, (_, _, pose))| *pose)
+        else {
+            return Ok(());
+        };
+        let scans: Vec<ScanInput<'_>> = cycle
+            .scans
+            .iter()
+            .map(|(_, (scan, mount, pose))| ScanInput {
+                scan,
+                mount_in_base: *mount,
+                robot_pose: *pose,
+            })
+            .collect();
+        let (people, people_stamp) = self.people.clone();
+        // The costmap and distance field do not depend on the previous trajectory (only `I_s`
+        // does, and the write stage redraws it with the right one).
+        let maps_out = match swan_local_maps::update(
+            &p.maps,
+            &mut self.maps,
+            &LocalMapsInput {
+                stamp,
+                robot_pose: pose,
+                scans: &scans,
+                people: &people,
+                previous_trajectory: None,
+            },
+        ) {
+            Ok(o) => o,
+            Err(e) => {
+                self.reject("/local_costmap", e);
+                return Ok(());
+            }
+        };
+        let costmap = Arc::new(maps_out.costmap.clone());
+        let field = maps_out.distance_field.clone();
+        emit(output(
+            "/local_costmap",
+            t,
+            &convert::grid_to_msg(stamp, &costmap),
+        )?)?;
+        emit(Item::Observation {
+            t,
+            stamp,
+            pose,
+            costmap: costmap.clone(),
+            people: people.clone(),
+        })?;
+        let goal = match &self.pending_goal {
+            Some((_, frame, gpose)) => {
+                let in_odom = if frame == odom_frame {
+                    Ok(*gpose)
+                } else {
+                    self.tf
+                        .lookup(odom_frame, frame, stamp)
+                        .map(|tr| tr.compose(gpose))
+                };
+                match in_odom {
+                    Ok(g) => {
+                        self.pending_goal = None;
+                        Some(Goal::stop_at(g.position()))
+                    }
+                    Err(_) => None, // map->odom not known yet: retried next cycle
+                }
+            }
+            None => None,
+        };
+        let Some(robot) = self.odom.robot_state() else {
+            return Ok(());
+        };
+        emit(Item::Plan(Box::new(PlanInput {
+            t,
+            stamp,
+            robot,
+            goal,
+            people,
+            people_stamp,
+            field,
+            costmap,
+        })))
     }
 
     fn step(
@@ -359,6 +472,7 @@ impl<'p> Sense<'p> {
                     t,
                     &convert::people_to_msg(tracked.stamp, odom_frame, &people),
                 )?)?;
+                self.people = (people, tracked.stamp);
                 let (Some(mount), Some(pose)) = (
                     self.mounts.get(&scan.frame_id).copied(),
                     self.odom.at(stamp),
@@ -369,79 +483,11 @@ impl<'p> Sense<'p> {
                     );
                     return Ok(());
                 };
-                // The costmap and distance field do not depend on the previous trajectory
-                // (only `I_s` does, and the write stage redraws it with the right one).
-                let maps_out = match swan_local_maps::update(
-                    &p.maps,
-                    &mut self.maps,
-                    &LocalMapsInput {
-                        stamp,
-                        robot_pose: pose,
-                        scans: &[ScanInput {
-                            scan: &scan,
-                            mount_in_base: mount,
-                            robot_pose: pose,
-                        }],
-                        people: &people,
-                        previous_trajectory: None,
-                    },
-                ) {
-                    Ok(o) => o,
-                    Err(e) => {
-                        self.reject(&topic, e);
-                        return Ok(());
-                    }
-                };
-                let costmap = Arc::new(maps_out.costmap.clone());
-                let field = (topic == "/scan_front").then(|| maps_out.distance_field.clone());
-                emit(output(
-                    "/local_costmap",
-                    t,
-                    &convert::grid_to_msg(stamp, &costmap),
-                )?)?;
-                emit(Item::Observation {
-                    t,
-                    stamp,
-                    pose,
-                    costmap: costmap.clone(),
-                    people: people.clone(),
-                })?;
-                // The planner cycles with the front lidar (10 Hz in the simulator).
-                let Some(field) = field else {
-                    return Ok(());
-                };
-                let goal = match &self.pending_goal {
-                    Some((_, frame, gpose)) => {
-                        let in_odom = if frame == odom_frame {
-                            Ok(*gpose)
-                        } else {
-                            self.tf
-                                .lookup(odom_frame, frame, stamp)
-                                .map(|tr| tr.compose(gpose))
-                        };
-                        match in_odom {
-                            Ok(g) => {
-                                self.pending_goal = None;
-                                Some(Goal::stop_at(g.position()))
-                            }
-                            Err(_) => None, // map->odom not known yet: retried next cycle
-                        }
-                    }
-                    None => None,
-                };
-                let Some(robot) = self.odom.robot_state() else {
-                    return Ok(());
-                };
-                emit(Item::Plan(Box::new(PlanInput {
-                    t,
-                    stamp,
-                    robot,
-                    goal,
-                    people,
-                    people_stamp: tracked.stamp,
-                    field,
-                    costmap,
-                })))
+                let lidar = usize::from(topic == "/scan_rear");
+                for cycle in self.cycles.add(lidar, stamp, (scan, mount, pose)) {
+                    self.update_cycle(t, cycle, emit)?;
+                }
+                Ok(())
             }
             _ => emit(Item::Input(m)),
         }

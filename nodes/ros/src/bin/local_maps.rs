@@ -19,7 +19,9 @@ use anyhow::bail;
 use serde::{Deserialize, Serialize};
 use swan_common::params::{NodeParams, Violation, check_positive, check_range};
 use swan_common::{Person, PolyTrajectory, Pose2, Scan, Time};
-use swan_local_maps::{LocalMapsInput, LocalMapsParams, LocalMapsState, ScanInput, update};
+use swan_local_maps::{
+    Cycle, LocalMapsInput, LocalMapsParams, LocalMapsState, ScanCycle, ScanInput, update,
+};
 use swan_msgs::nav_msgs::OccupancyGrid;
 use swan_msgs::people_msgs::People;
 use swan_msgs::sensor_msgs::LaserScan;
@@ -36,6 +38,9 @@ struct LocalMapsNodeParams {
     /// A lidar silent for this long (ROS time, behind the newest scan) is missing: the maps
     /// are updated from the others alone, s.
     scan_timeout_s: f64,
+    /// Scans of different lidars pair into one update when their stamps are this close, s
+    /// (half the lidars' period pairs each scan with the nearest of the other's).
+    pair_window_s: f64,
     /// Longest wait for the transforms of a scan's stamp (odometry lags the scan) before the
     /// scan is dropped, s (ROS time).
     tf_wait_s: f64,
@@ -60,6 +65,7 @@ impl Default for LocalMapsNodeParams {
             scan_topics: vec!["scan_front".into(), "scan_rear".into()],
             base_frame: "base_link".into(),
             scan_timeout_s: 0.5,
+            pair_window_s: 0.05,
             tf_wait_s: 0.2,
             tf_history_s: 5.0,
             people_timeout_s: 0.5,
@@ -91,6 +97,12 @@ impl NodeParams for LocalMapsNodeParams {
             return Err(Violation::new("base_frame", "\"\"", "a frame name"));
         }
         check_range("scan_timeout_s", self.scan_timeout_s, 0.01, 60.0)?;
+        check_range(
+            "pair_window_s",
+            self.pair_window_s,
+            0.0,
+            self.scan_timeout_s,
+        )?;
         check_range("tf_wait_s", self.tf_wait_s, 0.0, 10.0)?;
         check_range("tf_history_s", self.tf_history_s, 0.5, 600.0)?;
         check_range("people_timeout_s", self.people_timeout_s, 0.01, 60.0)?;
@@ -191,13 +203,9 @@ struct Node {
     state: LocalMapsState,
     counts: Counts,
     throttle: Throttle,
-    /// Per lidar: the newest stamp seen.
-    last_stamp: Vec<Option<Time>>,
     pending: Vec<Pending>,
-    /// The scans resolved for the next update, with their lidar's index.
-    cycle: Vec<(usize, Ready)>,
-    /// The stamp of the last update.
-    last_update: Option<Time>,
+    /// The scans resolved for the next update.
+    cycles: ScanCycle<Ready>,
     people: Option<(Time, Vec<Person>)>,
     trajectory: Option<(Time, PolyTrajectory)>,
     /// Update-step CPU (wall time of `update`, single thread) in seconds, and count.
@@ -403,68 +411,25 @@ impl Node {
         done
     }
 
-    /// Adds a resolved scan to the cycle and runs the update when the cycle is complete: a
-    /// second scan of one lidar closes the cycle before it, and a cycle holding every lidar
-    /// that is not missing runs at once. An update's stamp is its newest scan's and always
-    /// later than the previous update's: a late scan joins the next cycle instead.
+    /// Adds a resolved scan to the cycle and runs the update for each cycle it closes (see
+    /// [`ScanCycle`]).
     fn add_to_cycle(&mut self, lidar: usize, ready: Ready) -> Vec<Maps> {
-        let mut done = Vec::new();
-        if self.cycle.iter().any(|(l, _)| *l == lidar) && self.cycle_is_new() {
-            done.extend(self.run_cycle());
-        }
         let stamp = ready.scan.stamp;
-        if self.last_stamp[lidar].is_none_or(|t| stamp > t) {
-            self.last_stamp[lidar] = Some(stamp);
-        }
-        self.cycle.push((lidar, ready));
-        let newest = self
-            .last_stamp
-            .iter()
-            .flatten()
-            .copied()
-            .max()
-            .unwrap_or(stamp);
-        let complete = self.last_stamp.iter().enumerate().all(|(l, last)| {
-            self.cycle.iter().any(|(c, _)| *c == l)
-                || last.is_none_or(|t| newest.secs_since(t) > self.p.scan_timeout_s)
-        });
-        if complete && self.cycle_is_new() {
-            done.extend(self.run_cycle());
-        }
-        done
+        let closed = self.cycles.add(lidar, stamp, ready);
+        closed
+            .into_iter()
+            .filter_map(|c| self.run_cycle(c))
+            .collect()
     }
 
-    /// Whether the cycle's newest scan is later than the last update.
-    fn cycle_is_new(&self) -> bool {
-        let newest = self.cycle.iter().map(|(_, r)| r.scan.stamp).max();
-        match (newest, self.last_update) {
-            (Some(n), Some(last)) => n > last,
-            (Some(_), None) => true,
-            (None, _) => false,
-        }
-    }
-
-    fn run_cycle(&mut self) -> Option<Maps> {
-        let cycle = std::mem::take(&mut self.cycle);
-        let lidars_seen = {
-            let mut l: Vec<usize> = cycle.iter().map(|(l, _)| *l).collect();
-            l.sort_unstable();
-            l.dedup();
-            l.len()
-        };
-        let ready: Vec<Ready> = cycle.into_iter().map(|(_, r)| r).collect();
-        let newest = ready.iter().max_by_key(|r| r.scan.stamp)?;
-        let stamp = newest.scan.stamp;
-        let robot_pose = newest.robot_pose;
-        self.last_update = Some(stamp);
-        if lidars_seen < self.last_stamp.len() {
+    fn run_cycle(&mut self, cycle: Cycle<Ready>) -> Option<Maps> {
+        let stamp = cycle.stamp;
+        if cycle.lidars_seen < self.cycles.lidars() {
             self.counts.updates_one_lidar += 1;
-            let missing: Vec<&str> = self
-                .last_stamp
+            let missing: Vec<&str> = cycle
+                .missing
                 .iter()
-                .zip(&self.p.scan_topics)
-                .filter(|(t, _)| t.is_none_or(|t| stamp.secs_since(t) > self.p.scan_timeout_s))
-                .map(|(_, topic)| topic.as_str())
+                .map(|&l| self.p.scan_topics[l].as_str())
                 .collect();
             if !missing.is_empty() {
                 self.throttle.warn(
@@ -478,6 +443,9 @@ impl Node {
                 );
             }
         }
+        let ready: Vec<Ready> = cycle.scans.into_iter().map(|(_, r)| r).collect();
+        let newest = ready.iter().max_by_key(|r| r.scan.stamp)?;
+        let robot_pose = newest.robot_pose;
         let people: &[Person] = match &self.people {
             Some((t, people)) if stamp.secs_since(*t) <= self.p.people_timeout_s => people,
             Some(_) => {
@@ -606,10 +574,8 @@ fn main() -> anyhow::Result<()> {
                 interval,
                 last: BTreeMap::new(),
             },
-            last_stamp: vec![None; lidars],
             pending: Vec::new(),
-            cycle: Vec::new(),
-            last_update: None,
+            cycles: ScanCycle::new(lidars, p.scan_timeout_s, p.pair_window_s),
             people: None,
             trajectory: None,
             update_s: 0.0,
