@@ -1039,10 +1039,12 @@ impl Planner {
     ) -> Option<PlannerOutput> {
         let r = &params.replan;
         let here = robot.pose.position();
-        let forward_plan = state
-            .plan
-            .as_ref()
-            .is_some_and(|p| !p.braking && !p.reverse);
+        // A forward plan that still has somewhere to go: standing at the end of a plan to a
+        // stand-in for an unreachable goal is not a stall.
+        let forward_plan = state.plan.as_ref().is_some_and(|p| {
+            let end = p.trajectory.eval_rel(p.trajectory.duration_s()).position_m;
+            !p.braking && !p.reverse && (end - here).length() > r.stall_distance_m
+        });
         if r.stall_timeout_s <= 0.0 || !forward_plan {
             state.stall = None;
             return None;
@@ -1121,14 +1123,15 @@ impl Planner {
                 .is_none()
         });
         // Static failures only: blocked by people, waiting for them to pass is right (and a
-        // plan that wants to reverse is usually a person just ahead).
+        // plan that wants to reverse is usually a person just ahead). `Unreachable` is not one
+        // either: it means the robot already stands at the reachable point nearest to a goal
+        // it cannot reach, and backing out would only shuttle it away and back.
         let static_failure = matches!(
             failure,
-            FailureReason::Unreachable
-                | FailureReason::InCollision {
-                    with_person: None,
-                    ..
-                }
+            FailureReason::InCollision {
+                with_person: None,
+                ..
+            }
         );
         let n = params.replan.recovery_after_failures;
         let stuck = !keep

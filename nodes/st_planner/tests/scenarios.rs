@@ -1060,3 +1060,52 @@ fn a_robot_that_follows_its_plan_never_stalls() {
 fn secs(t: Time) -> f64 {
     t.as_secs_f64()
 }
+
+#[test]
+fn at_the_nearest_point_to_an_unreachable_goal_it_waits_without_shuttling() {
+    let params = StPlannerParams::default();
+    // The goal inside the corridor's wall: the plan ends at the reachable point nearest to it.
+    let world = World::new(corridor(), vec![]);
+    let goal = Goal::stop_at(DVec2::new(5.0, 2.0));
+    let mut state = PlannerState::default();
+    let mut robot = robot_at(0.0, 0.0, 0.0, 0.0);
+    let mut arrived: Option<DVec2> = None;
+    for k in 0..300 {
+        let now = Time::from_secs_f64(k as f64 * 0.1);
+        let out = Planner::update(&params, &mut state, world.input(now, robot, Some(goal)));
+        assert!(
+            !out.status.recovering,
+            "backs out at {:.1} s from {:?}: {:?}",
+            secs(now),
+            robot.pose,
+            out.status
+        );
+        let tr = out.trajectory.expect("plan");
+        let next = robot_from(&tr, secs(now) + 0.1 - secs(tr.start_time));
+        // At rest the body keeps its yaw (the velocity's direction is noise there).
+        let yaw = if next.velocity_mps.length() > 0.05 {
+            next.pose.yaw_rad
+        } else {
+            robot.pose.yaw_rad
+        };
+        robot = RobotState {
+            pose: Pose2::new(next.pose.x_m, next.pose.y_m, yaw),
+            ..next
+        };
+        if k == 100 {
+            arrived = Some(robot.pose.position());
+        }
+    }
+    // Near the goal's x by 10 s, and still there (at rest) 20 s later.
+    let at = arrived.expect("10 s");
+    assert!(
+        at.x > 3.5 && (at - DVec2::new(5.0, 2.0)).length() < 1.8,
+        "{at:?}"
+    );
+    assert!(
+        (robot.pose.position() - at).length() < 0.05,
+        "{:?}",
+        robot.pose
+    );
+    assert!(robot.velocity_mps.length() < 0.05);
+}
