@@ -35,8 +35,7 @@ use swan_local_maps::{
 };
 use swan_msgs::RosMessage;
 use swan_st_planner::{
-    Goal, PlanSource, Planner, PlannerInput, PlannerState, ReplanReason, RobotState,
-    StPlannerParams,
+    Goal, PlanSource, Planner, PlannerInput, PlannerState, RobotState, StPlannerParams,
 };
 
 /// Bag topics the replay reads.
@@ -230,19 +229,6 @@ impl OdomHistory {
             velocity_mps: last.2,
             acceleration_mps2: acc,
         })
-    }
-}
-
-fn reason_code(r: Option<ReplanReason>) -> u8 {
-    use swan_msgs::swan_msgs::PlannerStatus as S;
-    match r {
-        Some(ReplanReason::NewWeights) => S::NEW_WEIGHTS,
-        Some(ReplanReason::PredictedCollision) => S::PREDICTED_COLLISION,
-        Some(ReplanReason::Initial | ReplanReason::NewGoal) => S::NEW_GOAL,
-        Some(ReplanReason::TrackingError) => S::TRACKING_ERROR,
-        Some(ReplanReason::PlanExhausted) => S::PLAN_EXHAUSTED,
-        Some(ReplanReason::Stalled) => S::STALLED,
-        Some(ReplanReason::Periodic) | None => S::PERIODIC,
     }
 }
 
@@ -543,7 +529,7 @@ impl Plan<'_> {
         let status = swan_msgs::swan_msgs::PlannerStatus {
             header: convert::header(c.stamp, odom_frame),
             success: s.success,
-            replan_reason: reason_code(s.replan_reason),
+            replan_reason: convert::replan_reason_code(s.replan_reason),
             message,
             iterations: u32::try_from(s.iterations).unwrap_or(u32::MAX),
             // Wall time would make the output depend on the machine.

@@ -520,6 +520,22 @@ pub fn trajectory_from_msg(
     Ok((time_from_msg(&m.header.stamp), m.header.frame_id.clone(), t))
 }
 
+/// `swan_msgs/PlannerStatus.replan_reason` for a cycle's reason; a cycle that did not replan
+/// reads as `PERIODIC` (the message has no "none").
+pub fn replan_reason_code(r: Option<swan_st_planner::ReplanReason>) -> u8 {
+    use swan_msgs::swan_msgs::PlannerStatus as S;
+    use swan_st_planner::ReplanReason as R;
+    match r {
+        Some(R::Initial | R::NewGoal) => S::NEW_GOAL,
+        Some(R::NewWeights) => S::NEW_WEIGHTS,
+        Some(R::PredictedCollision) => S::PREDICTED_COLLISION,
+        Some(R::TrackingError) => S::TRACKING_ERROR,
+        Some(R::PlanExhausted) => S::PLAN_EXHAUSTED,
+        Some(R::Stalled) => S::STALLED,
+        Some(R::Periodic) | None => S::PERIODIC,
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -746,5 +762,29 @@ mod tests {
         for n in [0i64, 1, -1, 1_700_000_000_999_999_999, -5_000_000_001] {
             assert_eq!(time_from_msg(&time_to_msg(Time::from_nanos(n))).nanos, n);
         }
+    }
+
+    #[test]
+    fn replan_reasons_have_their_own_codes() {
+        use swan_msgs::swan_msgs::PlannerStatus as S;
+        use swan_st_planner::ReplanReason as R;
+        let code = |r| replan_reason_code(Some(r));
+        assert_eq!(code(R::Stalled), S::STALLED);
+        assert_eq!(code(R::Initial), S::NEW_GOAL);
+        assert_eq!(replan_reason_code(None), S::PERIODIC);
+        let mut all: Vec<u8> = [
+            R::NewWeights,
+            R::PredictedCollision,
+            R::NewGoal,
+            R::TrackingError,
+            R::Periodic,
+            R::PlanExhausted,
+            R::Stalled,
+        ]
+        .into_iter()
+        .map(code)
+        .collect();
+        all.sort_unstable();
+        assert_eq!(all, vec![0, 1, 2, 3, 4, 5, 6]);
     }
 }

@@ -32,8 +32,8 @@ use swan_msgs::swan_msgs::{
 use swan_ros::convert::{self, ConvertError};
 use swan_ros::{Qos, RecvError, Subscription, TfListener};
 use swan_st_planner::planner::{
-    Goal, PlanSource, PlannerInput, PlannerOutput, PlannerStatus, ReplanReason, RobotState,
-    braking_trajectory, secs_between,
+    Goal, PlanSource, PlannerInput, PlannerOutput, PlannerStatus, RobotState, braking_trajectory,
+    secs_between,
 };
 use swan_st_planner::{Planner, PlannerState, StPlannerParams};
 
@@ -506,18 +506,6 @@ struct CycleOutput {
     status: Option<StatusMsg>,
 }
 
-fn reason_code(r: ReplanReason) -> u8 {
-    match r {
-        ReplanReason::Initial | ReplanReason::NewGoal => StatusMsg::NEW_GOAL,
-        ReplanReason::NewWeights => StatusMsg::NEW_WEIGHTS,
-        ReplanReason::PredictedCollision => StatusMsg::PREDICTED_COLLISION,
-        ReplanReason::TrackingError => StatusMsg::TRACKING_ERROR,
-        ReplanReason::Periodic => StatusMsg::PERIODIC,
-        ReplanReason::PlanExhausted => StatusMsg::PLAN_EXHAUSTED,
-        ReplanReason::Stalled => StatusMsg::STALLED,
-    }
-}
-
 fn rotate(v: DVec2, angle_rad: f64) -> DVec2 {
     let (s, c) = angle_rad.sin_cos();
     DVec2::new(c * v.x - s * v.y, s * v.x + c * v.y)
@@ -815,9 +803,9 @@ impl NodeState {
         StatusMsg {
             header: convert::header(now, &self.p.odom_frame),
             success: status.success,
-            replan_reason: status
-                .replan_reason
-                .map_or(StatusMsg::PERIODIC, reason_code),
+            replan_reason: status.replan_reason.map_or(StatusMsg::PERIODIC, |r| {
+                convert::replan_reason_code(Some(r))
+            }),
             message,
             iterations: u32::try_from(status.iterations).unwrap_or(u32::MAX),
             solve_time_s,
