@@ -362,6 +362,17 @@ pub struct Collision {
     pub position_m: DVec2,
 }
 
+impl From<Collision> for FailureReason {
+    fn from(c: Collision) -> Self {
+        FailureReason::InCollision {
+            time_s: c.time_s,
+            clearance_m: c.clearance_m,
+            with_person: c.with_person,
+            position_m: c.position_m,
+        }
+    }
+}
+
 /// The first time after `from_s` (trajectory-relative) at which the footprint comes closer
 /// than `replan.collision_margin_m` to a static obstacle (through the covering circles, up to
 /// the trajectory's end) or, within `people_horizon_s`, to a person (moved at constant
@@ -833,12 +844,7 @@ impl Planner {
                 params,
                 state,
                 status,
-                FailureReason::InCollision {
-                    time_s: c.time_s,
-                    clearance_m: c.clearance_m,
-                    with_person: c.with_person,
-                    position_m: c.position_m,
-                },
+                c.into(),
                 &robot,
                 robot_heading,
                 &people,
@@ -887,12 +893,7 @@ impl Planner {
                             None => Ok(sol),
                             Some(time_s) => Err(FailureReason::Reversal { time_s }),
                         },
-                        Some(c) => Err(FailureReason::InCollision {
-                            time_s: c.time_s,
-                            clearance_m: c.clearance_m,
-                            with_person: c.with_person,
-                            position_m: c.position_m,
-                        }),
+                        Some(c) => Err(c.into()),
                     }
                 }
                 Err(e) => Err(e),
@@ -1065,27 +1066,40 @@ impl Planner {
         state.stall = Some((now, here));
         let trajectory = back_out(params, robot, people, input, &goal)?;
         status.replan_reason = Some(ReplanReason::Stalled);
-        status.source = PlanSource::Optimised;
         status.success = true;
-        status.recovering = true;
         state.last_replan = Some(now);
         state.total_replans += 1;
-        state.consecutive_failures = 0;
+        let tail = BoundaryState {
+            position_m: goal.position_m,
+            velocity_mps: goal.end_velocity(),
+            acceleration_mps2: DVec2::ZERO,
+        };
+        Self::adopt_back_out(state, status, trajectory, goal, tail);
         status.consecutive_failures = 0;
+        Some(Self::output(state, status.clone()))
+    }
+
+    /// Makes a back-out arc the plan; the forward attempts after it count afresh toward
+    /// another one.
+    fn adopt_back_out(
+        state: &mut PlannerState,
+        status: &mut PlannerStatus,
+        trajectory: PolyTrajectory,
+        goal: Goal,
+        tail: BoundaryState,
+    ) {
+        status.source = PlanSource::Optimised;
+        status.recovering = true;
+        state.consecutive_failures = 0;
         state.plan = Some(Plan {
             trajectory,
             goal,
-            tail: BoundaryState {
-                position_m: goal.position_m,
-                velocity_mps: goal.end_velocity(),
-                acceleration_mps2: DVec2::ZERO,
-            },
+            tail,
             waypoints: Vec::new(),
             durations: Vec::new(),
             braking: false,
             reverse: true,
         });
-        Some(Self::output(state, status.clone()))
     }
 
     /// Keeps the previous plan if it is still collision-free; else, after
@@ -1140,19 +1154,7 @@ impl Planner {
             && state.consecutive_failures >= n
             && robot.velocity_mps.length() <= params.replan.goal_speed_tolerance_mps;
         if stuck && let Some(trajectory) = back_out(params, robot, people, input, &goal) {
-            status.source = PlanSource::Optimised;
-            status.recovering = true;
-            // The forward attempts after the manoeuvre count afresh toward another one.
-            state.consecutive_failures = 0;
-            state.plan = Some(Plan {
-                trajectory,
-                goal,
-                tail,
-                waypoints: Vec::new(),
-                durations: Vec::new(),
-                braking: false,
-                reverse: true,
-            });
+            Self::adopt_back_out(state, &mut status, trajectory, goal, tail);
         } else if keep {
             status.source = PlanSource::KeptPrevious;
         } else {

@@ -803,9 +803,7 @@ impl NodeState {
         StatusMsg {
             header: convert::header(now, &self.p.odom_frame),
             success: status.success,
-            replan_reason: status.replan_reason.map_or(StatusMsg::PERIODIC, |r| {
-                convert::replan_reason_code(Some(r))
-            }),
+            replan_reason: convert::replan_reason_code(status.replan_reason),
             message,
             iterations: u32::try_from(status.iterations).unwrap_or(u32::MAX),
             solve_time_s,
