@@ -19,6 +19,7 @@
 //! same stages on one thread and the tests compare the two.
 
 use crate::convert;
+use crate::weights::WeightsTracker;
 use anyhow::Context as _;
 use std::collections::{BTreeMap, HashMap, VecDeque};
 use std::path::{Path, PathBuf};
@@ -27,7 +28,9 @@ use std::sync::mpsc::{Receiver, SyncSender, sync_channel};
 use swan_bag::{
     BagReader, BagWriter, Filter, Message, QosProfile, TopicId, TopicSpec, WriterOptions,
 };
-use swan_common::{DVec2, GridMap, Person, PolyTrajectory, Pose2, Scan, Time};
+use swan_common::{
+    DVec2, GridMap, Person, PlannerWeights, PolyTrajectory, Pose2, Scan, Time, WeightSource,
+};
 use swan_leg_tracker::LegTrackerParams;
 use swan_local_maps::{
     Cycle, LocalMapsInput, LocalMapsParams, LocalMapsState, ObservationMaps, ScanCycle, ScanInput,
@@ -46,6 +49,7 @@ pub const INPUTS: &[&str] = &[
     "/tf",
     "/tf_static",
     "/goal_pose",
+    "/st_planner/weights",
 ];
 
 /// Topics the replay writes, besides the inputs.
@@ -64,6 +68,10 @@ const SCAN_TIMEOUT_S: f64 = 0.5;
 /// Scans this close pair into one maps update, s: the `local_maps` node's default
 /// `pair_window_s`.
 const PAIR_WINDOW_S: f64 = 0.05;
+
+/// Without weights for this long the planner falls back to its defaults, s: the
+/// `st_planner` node's default `weights_timeout_s`.
+const WEIGHTS_TIMEOUT_S: f64 = 2.0;
 
 /// Items a stage may run ahead of the next one. A scan cycle is about 17 items (the inputs
 /// pass through every stage), so this is about 15 cycles: enough for the sense stage to run on
@@ -132,6 +140,13 @@ enum Item {
         pose: Pose2,
         costmap: Arc<GridMap<i8>>,
         people: Arc<Vec<Person>>,
+    },
+    /// Valid weights as the planner node would have received them (at log time `t`).
+    Weights {
+        t: Time,
+        weights: PlannerWeights,
+        source: WeightSource,
+        stamp: Time,
     },
     /// One planner cycle's inputs.
     Plan(Box<PlanInput>),
@@ -424,6 +439,26 @@ impl<'p> Sense<'p> {
                 }
                 emit(Item::Input(m))
             }
+            "/st_planner/weights" => {
+                let t = m.log_time;
+                let weights = m
+                    .decode::<swan_msgs::swan_msgs::PlannerWeights>()
+                    .map_err(anyhow::Error::from)
+                    .and_then(|w| Ok(convert::weights_from_msg(&w)?));
+                emit(Item::Input(m))?;
+                match weights {
+                    Ok((weights, source, stamp)) => emit(Item::Weights {
+                        t,
+                        weights,
+                        source,
+                        stamp,
+                    }),
+                    Err(e) => {
+                        self.reject("/st_planner/weights", e);
+                        Ok(())
+                    }
+                }
+            }
             "/goal_pose" => {
                 match m
                     .decode::<swan_msgs::geometry_msgs::PoseStamped>()
@@ -486,6 +521,9 @@ impl<'p> Sense<'p> {
 struct Plan<'p> {
     p: &'p Params,
     planner: PlannerState,
+    weights: WeightsTracker,
+    /// Weights to hand the core on its next cycle (new ones, or the fallback).
+    pending_weights: Option<PlannerWeights>,
 }
 
 impl Plan<'_> {
@@ -494,9 +532,24 @@ impl Plan<'_> {
         item: Item,
         emit: &mut dyn FnMut(Item) -> anyhow::Result<()>,
     ) -> anyhow::Result<()> {
-        let Item::Plan(c) = item else {
-            return emit(item);
+        let c = match item {
+            Item::Plan(c) => c,
+            Item::Weights {
+                t,
+                weights,
+                source,
+                stamp,
+            } => {
+                if let Ok(w) = self.weights.on_message(t, Ok((weights, source, stamp))) {
+                    self.pending_weights = Some(w);
+                }
+                return Ok(());
+            }
+            other => return emit(other),
         };
+        if let Some(w) = self.weights.check_timeout(c.stamp) {
+            self.pending_weights = Some(w);
+        }
         let odom_frame = &self.p.leg.odom_frame_id;
         let planned = Planner::update(
             &self.p.planner,
@@ -509,7 +562,7 @@ impl Plan<'_> {
                 people_stamp: c.people_stamp,
                 field: &c.field,
                 costmap: Some(&c.costmap),
-                weights: None,
+                weights: self.pending_weights.take(),
             },
         );
         let s = &planned.status;
@@ -650,7 +703,9 @@ impl Write<'_> {
                 self.put_msg("/weight_policy/people_map", t, &pm)?;
             }
             Item::Trajectory(tr) => self.trajectory = tr,
-            Item::Plan(_) => anyhow::bail!("internal: a planner cycle reached the writer"),
+            Item::Plan(_) | Item::Weights { .. } => {
+                anyhow::bail!("internal: a planner input reached the writer")
+            }
         }
         Ok(())
     }
@@ -695,6 +750,8 @@ pub fn run(bag: &Path, out_dir: &Path, p: &Params, mode: Mode) -> anyhow::Result
     let mut plan = Plan {
         p,
         planner: PlannerState::from_params(&p.planner),
+        weights: WeightsTracker::new(WEIGHTS_TIMEOUT_S, p.planner.default_weights),
+        pending_weights: None,
     };
     let mut write = Write {
         p,
@@ -763,4 +820,128 @@ pub fn run(bag: &Path, out_dir: &Path, p: &Params, mode: Mode) -> anyhow::Result
     let mut counts = write.counts;
     counts.rejected = sense.rejected;
     Ok(counts)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use swan_msgs::swan_msgs::{PlannerStatus, PlannerWeights as WeightsMsg};
+
+    fn sample() -> PathBuf {
+        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../bags/test3_indoor")
+    }
+
+    fn scratch(name: &str) -> PathBuf {
+        let d = std::env::temp_dir().join(format!("swan-replay-{name}-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&d);
+        std::fs::create_dir_all(&d).expect("scratch dir");
+        d
+    }
+
+    /// The sample bag with `/st_planner/weights` added at 1 Hz from the first message's log
+    /// time until `until_s` after it, as a policy would have published them.
+    fn with_weights(dir: &Path, w: PlannerWeights, until_s: f64) -> PathBuf {
+        let out = dir.join("input");
+        let mut r = BagReader::open(sample()).expect("sample bag");
+        let msgs: Vec<Message> = r.messages(&Filter::all()).collect();
+        let t0 = msgs[0].log_time;
+        let mut wr = BagWriter::create(&out, WriterOptions::default()).expect("writer");
+        let mut ids = HashMap::new();
+        let mut next_s = 0.0;
+        for m in &msgs {
+            while next_s <= until_s && t0 + next_s <= m.log_time {
+                let t = t0 + next_s;
+                let msg = convert::weights_to_msg(&w, WeightSource::Policy, t, "", "test");
+                wr.write::<WeightsMsg>("/st_planner/weights", &[], t, &msg)
+                    .expect("write weights");
+                next_s += 1.0;
+            }
+            let c = &m.connection;
+            let id = *ids.entry(c.topic.clone()).or_insert_with(|| {
+                wr.add_topic(TopicSpec {
+                    name: c.topic.clone(),
+                    type_name: c.type_name.clone(),
+                    definition: c.definition.clone(),
+                    qos: c.qos(),
+                    type_description_hash: c.type_description_hash.clone(),
+                })
+                .expect("topic")
+            });
+            wr.write_raw(id, m.log_time, m.publish_time, m.data())
+                .expect("write");
+        }
+        wr.close().expect("close");
+        out
+    }
+
+    /// The replay's trajectories (CDR) and its status messages' (stamp, replan reason), with
+    /// the time of the bag's first message.
+    fn replay(bag: &Path, out: &Path) -> (Vec<Vec<u8>>, Vec<(f64, u8)>) {
+        let counts = run(bag, out, &Params::default(), Mode::Sequential).expect("replay");
+        assert!(counts.rejected.is_empty(), "{:?}", counts.rejected);
+        let mut r = BagReader::open(out).expect("output");
+        let msgs: Vec<Message> = r.messages(&Filter::all()).collect();
+        let t0 = msgs[0].log_time;
+        let trajectories = msgs
+            .iter()
+            .filter(|m| m.topic() == "/st_planner/trajectory")
+            .map(|m| m.data().to_vec())
+            .collect();
+        let statuses = msgs
+            .iter()
+            .filter(|m| m.topic() == "/st_planner/status")
+            .map(|m| {
+                let s: PlannerStatus = m.decode().expect("status");
+                (
+                    convert::time_from_msg(&s.header.stamp).secs_since(t0),
+                    s.replan_reason,
+                )
+            })
+            .collect();
+        (trajectories, statuses)
+    }
+
+    #[test]
+    fn a_replay_plans_on_the_recorded_weights_and_falls_back_when_they_stop() {
+        let dir = scratch("weights");
+        let (plain, _) = replay(&sample(), &dir.join("plain"));
+        assert!(!plain.is_empty());
+
+        // The defaults, received: the same plans as with none.
+        let defaults = Params::default().planner.default_weights;
+        let bag = with_weights(&dir.join("d"), defaults, 100.0);
+        let (same, statuses) = replay(&bag, &dir.join("same"));
+        assert_eq!(
+            same, plain,
+            "the default weights received changed the plans"
+        );
+        assert!(
+            !statuses
+                .iter()
+                .any(|(_, r)| *r == PlannerStatus::NEW_WEIGHTS)
+        );
+
+        // Other weights for the first 4 s: a replan on them, plans that differ, and the
+        // fallback to the defaults 2 s after the last (at 4 s), which replans again.
+        let other = PlannerWeights {
+            w_time: 8.0,
+            w_dynamic: 0.2,
+            ..defaults
+        };
+        let bag = with_weights(&dir.join("o"), other, 4.0);
+        let (changed, statuses) = replay(&bag, &dir.join("other"));
+        assert_ne!(changed, plain, "the recorded weights were not planned on");
+        let new_weights: Vec<f64> = statuses
+            .iter()
+            .filter(|(_, r)| *r == PlannerStatus::NEW_WEIGHTS)
+            .map(|(t, _)| *t)
+            .collect();
+        // The first weights come before the goal, so the first plan is made on them; the
+        // only new-weights replan is the fallback, 2 s after the last weights (at 4 s).
+        assert!(
+            matches!(new_weights.as_slice(), [t] if (5.95..6.3).contains(t)),
+            "expected one fallback replan 2 s after the last weights: {new_weights:?}"
+        );
+        let _ = std::fs::remove_dir_all(&dir);
+    }
 }

@@ -44,6 +44,7 @@ pub mod qos;
 pub mod shutdown;
 pub mod synthetic;
 pub mod tf;
+pub mod weights;
 
 pub use clock::{Clock, Rate, RateError, SimTimeFeed, Tick, Wake};
 pub use config::DdsConfig;

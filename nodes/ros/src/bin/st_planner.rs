@@ -19,9 +19,7 @@ use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::time::{Duration, Instant};
 use swan_common::params::{NodeParams, Violation, check_range};
-use swan_common::{
-    DVec2, GridMap, Person, PlannerWeights, PolyTrajectory, Pose2, Time, WeightSource,
-};
+use swan_common::{DVec2, GridMap, Person, PlannerWeights, PolyTrajectory, Pose2, Time};
 use swan_local_maps::distance::SignedDistanceField;
 use swan_msgs::geometry_msgs::PoseStamped;
 use swan_msgs::nav_msgs::{OccupancyGrid, Odometry, Path};
@@ -29,7 +27,8 @@ use swan_msgs::people_msgs::People;
 use swan_msgs::swan_msgs::{
     PlannerStatus as StatusMsg, PlannerWeights as WeightsMsg, PolyTrajectory as TrajectoryMsg,
 };
-use swan_ros::convert::{self, ConvertError};
+use swan_ros::convert;
+use swan_ros::weights::WeightsTracker;
 use swan_ros::{Qos, RecvError, Subscription, TfListener};
 use swan_st_planner::planner::{
     Goal, PlanSource, PlannerInput, PlannerOutput, PlannerStatus, RobotState, braking_trajectory,
@@ -125,123 +124,6 @@ impl NodeParams for StPlannerNodeParams {
             key: format!("planner.{}", v.key),
             ..v
         })
-    }
-}
-
-// ---------------------------------------------------------------------------------------------
-// Weights: received, default (none yet) or fallback (stopped arriving).
-
-#[derive(Debug, Clone, Copy, PartialEq)]
-enum WeightsMode {
-    /// None received since start: the defaults.
-    Defaults,
-    Received {
-        source: WeightSource,
-        last_rx: Time,
-    },
-    /// They stopped arriving at `last_rx`: the defaults again.
-    Fallback {
-        last_rx: Time,
-    },
-}
-
-#[derive(Debug)]
-struct WeightsTracker {
-    timeout_s: f64,
-    defaults: PlannerWeights,
-    mode: WeightsMode,
-    rejected: u64,
-}
-
-impl WeightsTracker {
-    fn new(timeout_s: f64, defaults: PlannerWeights) -> Self {
-        Self {
-            timeout_s,
-            defaults,
-            mode: WeightsMode::Defaults,
-            rejected: 0,
-        }
-    }
-
-    /// A weights message arrived at `now`: the weights to hand the core, if valid. Invalid
-    /// weights are counted and do not count as the policy speaking.
-    fn on_message(
-        &mut self,
-        now: Time,
-        msg: Result<(PlannerWeights, WeightSource, Time), ConvertError>,
-    ) -> Result<PlannerWeights, ConvertError> {
-        let (w, source, _stamp) = msg.inspect_err(|_| self.rejected += 1)?;
-        match self.mode {
-            WeightsMode::Defaults => log::info!(
-                "weights received (source {source:?}): using them instead of default_weights"
-            ),
-            WeightsMode::Fallback { .. } => log::info!(
-                "weights are back (source {source:?}): using them again instead of default_weights"
-            ),
-            WeightsMode::Received { .. } => {}
-        }
-        self.mode = WeightsMode::Received {
-            source,
-            last_rx: now,
-        };
-        Ok(w)
-    }
-
-    /// When the current weights go stale (ROS time), if received ones are in use.
-    fn deadline(&self) -> Option<Time> {
-        match self.mode {
-            WeightsMode::Received { last_rx, .. } => Some(last_rx + self.timeout_s),
-            _ => None,
-        }
-    }
-
-    /// The defaults, on the cycle at which the received weights went stale.
-    fn check_timeout(&mut self, now: Time) -> Option<PlannerWeights> {
-        let WeightsMode::Received { last_rx, .. } = self.mode else {
-            return None;
-        };
-        let age = secs_between(now, last_rx);
-        if age < 0.0 {
-            // Time jumped back (a bag looped): the new timeline gets a full timeout.
-            self.mode = WeightsMode::Received {
-                source: WeightSource::Policy,
-                last_rx: now,
-            };
-            return None;
-        }
-        if age < self.timeout_s {
-            return None;
-        }
-        log::warn!(
-            "no valid weights for {age:.2} s (weights_timeout_s {:.2}): falling back to default_weights {:?}",
-            self.timeout_s,
-            self.defaults.to_array()
-        );
-        self.mode = WeightsMode::Fallback { last_rx };
-        Some(self.defaults)
-    }
-
-    fn using_received(&self) -> bool {
-        matches!(self.mode, WeightsMode::Received { .. })
-    }
-
-    /// The status message's word on the weights.
-    fn describe(&self, now: Time) -> String {
-        match self.mode {
-            WeightsMode::Defaults => "weights=default(none_received)".into(),
-            WeightsMode::Received { source, .. } => format!(
-                "weights={}",
-                match source {
-                    WeightSource::Policy => "policy",
-                    WeightSource::Fallback => "policy_fallback",
-                    WeightSource::Fixed => "fixed",
-                }
-            ),
-            WeightsMode::Fallback { last_rx } => format!(
-                "weights=default(fallback:none_for_{:.1}s)",
-                secs_between(now, last_rx)
-            ),
-        }
     }
 }
 
@@ -1205,32 +1087,6 @@ mod tests {
         assert!((g4.position_m.x - 17.0).abs() < 0.15, "{g4:?}");
         let end = f.local_goal(DVec2::new(14.0, 0.0), 7.0, 1.0, 0.2);
         assert_eq!(end, Goal::stop_at(DVec2::new(20.0, 0.0)));
-    }
-
-    #[test]
-    fn weights_fall_back_after_the_timeout_and_come_back() {
-        let d = PlannerWeights::uniform(1.0);
-        let mut w = WeightsTracker::new(2.0, d);
-        assert!(!w.using_received());
-        assert!(w.describe(t(0.0)).contains("none_received"));
-        let pw = PlannerWeights::uniform(0.5);
-        let ok = |w: PlannerWeights| Ok((w, WeightSource::Policy, t(0.0)));
-        assert_eq!(w.on_message(t(1.0), ok(pw)).expect("test input"), pw);
-        assert_eq!(w.deadline(), Some(t(3.0)));
-        assert_eq!(w.check_timeout(t(2.9)), None);
-        assert_eq!(w.check_timeout(t(3.0)), Some(d));
-        assert!(w.describe(t(3.0)).contains("fallback"));
-        assert_eq!(w.check_timeout(t(5.0)), None, "falls back once");
-        assert!(w.on_message(t(6.0), ok(pw)).is_ok());
-        assert!(w.using_received());
-        let bad = Err(ConvertError::UnknownSource { value: 9 });
-        assert!(w.on_message(t(6.5), bad).is_err());
-        assert_eq!(w.rejected, 1);
-        assert_eq!(
-            w.deadline(),
-            Some(t(8.0)),
-            "a rejected message does not refresh"
-        );
     }
 
     fn odom_msg(x: f64, frame: &str) -> Odometry {
