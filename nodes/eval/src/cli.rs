@@ -18,7 +18,7 @@ swan-eval: the paper's evaluation protocol in-process (sim, local maps, planner 
 
 USAGE: swan-eval [OPTIONS]
   --scenes LIST      comma-separated built-in scenes (default test1_obstacles,test2_crowd,test3_indoor;
-                     also: training)
+                     also: training, or a generated world procgen:FAMILY:SEED)
   --runs N           runs per scene and method (default 100); seeds are SEED..SEED+N for every method
   --seed SEED        first seed (default 1)
   --methods LIST     all (the paper's six fixed sets + DWA), paper, dwa, a name such as ST(all=1)

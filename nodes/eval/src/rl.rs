@@ -19,6 +19,7 @@ use std::sync::Arc;
 
 use swan_common::PlannerWeights;
 use swan_local_maps::{STATE_LEN, TENSOR_LEN};
+use swan_sim::procgen::{self, Family, ProcgenName};
 use swan_sim::sim::{EpisodeStatus, Event, Sim};
 
 use crate::closed_loop::{Action, Episode, KinematicState, LoopError, LoopParams, Perception};
@@ -104,7 +105,9 @@ impl Default for RewardParams {
 /// Everything that configures an environment.
 #[derive(Clone, Debug)]
 pub struct RlParams {
-    /// A built-in scene of `swan_sim::scenes` (the paper trained on `training`).
+    /// A built-in scene of `swan_sim::scenes` (the paper trained on `training`), one generated
+    /// world (`procgen:SEED`, `procgen:FAMILY:SEED`), or a distribution of generated worlds
+    /// (`procgen`, `procgen:FAMILY`): then each episode's seed also draws its world.
     pub scene: String,
     pub controller: Controller,
     /// Episode time limit, simulated seconds (the paper: 60 s).
@@ -299,6 +302,8 @@ pub struct RlEnv {
     params: RlParams,
     loop_params: Arc<LoopParams>,
     sim: Arc<Sim>,
+    /// `Some` for a distribution of generated worlds: the family (`None`: drawn per seed).
+    distribution: Option<Option<Family>>,
     episode: Option<Episode>,
     seed: u64,
     steps: u32,
@@ -310,8 +315,33 @@ impl RlEnv {
     pub fn new(params: RlParams) -> Result<Self, RlError> {
         params.validate()?;
         let lp = Self::loop_params_of(&params);
-        let sim = scene_sim(&params.scene, &lp)?;
-        Ok(Self::on(params, lp, sim))
+        let distribution = match procgen::parse_name(&params.scene) {
+            Some(Ok(ProcgenName { family, seed: None })) => Some(family),
+            Some(Err(message)) => return Err(RlError::BadParam(message)),
+            _ => None,
+        };
+        let sim = match distribution {
+            // Checked here so a wrong loop parameter fails at construction, not at reset.
+            Some(family) => Self::generated_sim(family, 0, &lp)?,
+            None => scene_sim(&params.scene, &lp)?,
+        };
+        let mut env = Self::on(params, lp, sim);
+        env.distribution = distribution;
+        Ok(env)
+    }
+
+    fn generated_sim(family: Option<Family>, seed: u64, lp: &LoopParams) -> Result<Sim, RlError> {
+        let world = procgen::generate(family, seed).map_err(|source| ProtocolError::Scene {
+            scene: format!("procgen world of seed {seed}"),
+            source,
+        })?;
+        let mut sp = lp.sim.clone();
+        sp.scene_file = world.name.clone();
+        let name = world.name.clone();
+        Ok(Sim::new(sp, world).map_err(|source| ProtocolError::Sim {
+            scene: name,
+            source,
+        })?)
     }
 
     /// An environment on a world of the caller's (a scene written for a test or an
@@ -342,6 +372,7 @@ impl RlEnv {
             params,
             loop_params: Arc::new(lp),
             sim,
+            distribution: None,
             episode: None,
             seed: 0,
             steps: 0,
@@ -366,6 +397,9 @@ impl RlEnv {
     /// Starts the episode of `seed` (the controller starts on the balanced weights) and
     /// returns its first observation.
     pub fn reset(&mut self, seed: u64) -> Result<RlObs, RlError> {
+        if let Some(family) = self.distribution {
+            self.sim = Arc::new(Self::generated_sim(family, seed, &self.loop_params)?);
+        }
         let ep = Episode::new(
             Arc::clone(&self.sim),
             Arc::clone(&self.loop_params),

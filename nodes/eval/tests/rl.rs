@@ -400,3 +400,56 @@ fn bad_actions_are_typed_errors() {
         Err(RlError::UnknownController(_))
     ));
 }
+
+#[test]
+fn a_procgen_distribution_draws_each_episodes_world_from_its_seed() {
+    use swan_sim::procgen::Family;
+    let world_of = |env: &RlEnv| env.episode().expect("episode").sim().world().name.clone();
+    let mut env = RlEnv::new(RlParams {
+        scene: "procgen".into(),
+        ..params(60.0)
+    })
+    .expect("env");
+    let first = env.reset(3).expect("reset");
+    assert_eq!(
+        world_of(&env),
+        format!("procgen:{}:3", Family::of_seed(3).as_str())
+    );
+    env.step(&[0.0; 5]).expect("step");
+    env.reset(4).expect("reset");
+    assert_eq!(
+        world_of(&env),
+        format!("procgen:{}:4", Family::of_seed(4).as_str())
+    );
+    // The same seed gives the same world and episode again.
+    assert!(env.reset(3).expect("reset") == first);
+
+    let mut rooms = RlEnv::new(RlParams {
+        scene: "procgen:rooms".into(),
+        ..params(60.0)
+    })
+    .expect("env");
+    for seed in [1, 2] {
+        rooms.reset(seed).expect("reset");
+        assert_eq!(world_of(&rooms), format!("procgen:rooms:{seed}"));
+    }
+    // With a seed in the name it is one world for every episode.
+    let mut one = RlEnv::new(RlParams {
+        scene: "procgen:rooms:7".into(),
+        ..params(60.0)
+    })
+    .expect("env");
+    for seed in [1, 2] {
+        one.reset(seed).expect("reset");
+        assert_eq!(world_of(&one), "procgen:rooms:7");
+    }
+    let e = RlEnv::new(RlParams {
+        scene: "procgen:castle".into(),
+        ..params(60.0)
+    })
+    .expect_err("unknown family");
+    assert!(
+        matches!(&e, RlError::BadParam(m) if m.contains("`castle`")),
+        "{e}"
+    );
+}

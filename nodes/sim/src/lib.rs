@@ -12,6 +12,7 @@
 pub mod crowd;
 pub mod geom;
 pub mod lidar;
+pub mod procgen;
 pub mod render;
 pub mod robot;
 pub mod scenes;

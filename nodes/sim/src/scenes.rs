@@ -1,6 +1,7 @@
 //! The paper's four scenes, compiled in so tests, benchmarks and the default node need no
 //! files. The text is that of `params/scenes/*.yaml` (the files are the source of truth).
 
+use crate::procgen;
 use crate::world::{SceneError, World};
 use std::path::Path;
 
@@ -17,11 +18,33 @@ pub const ALL: [(&str, &str); 4] = [
     ("test3_indoor.yaml", TEST3_INDOOR),
 ];
 
-/// A built-in scene by name (`training`, `test1_obstacles`, `test2_crowd`, `test3_indoor`).
+/// A built-in scene by name (`training`, `test1_obstacles`, `test2_crowd`, `test3_indoor`), or
+/// a generated one (`procgen:SEED`, `procgen:FAMILY:SEED`, see [`crate::procgen`]).
 pub fn builtin(name: &str) -> Option<Result<World, SceneError>> {
+    if let Some(parsed) = procgen::parse_name(name) {
+        return Some(generated(name, parsed));
+    }
     ALL.iter()
         .find(|(file, _)| file.trim_end_matches(".yaml") == name)
         .map(|(file, text)| World::from_yaml(text, Path::new(file)))
+}
+
+fn generated(
+    name: &str,
+    parsed: Result<procgen::ProcgenName, String>,
+) -> Result<World, SceneError> {
+    let parse_error = |message: String| SceneError::Parse {
+        path: name.into(),
+        message,
+    };
+    let p = parsed.map_err(parse_error)?;
+    let seed = p.seed.ok_or_else(|| {
+        parse_error(format!(
+            "`{name}` is a distribution of worlds (for training); one world needs a seed, \
+             e.g. `{name}:7`"
+        ))
+    })?;
+    procgen::generate(p.family, seed)
 }
 
 /// Where [`find`] got a scene from.
@@ -29,6 +52,8 @@ pub fn builtin(name: &str) -> Option<Result<World, SceneError>> {
 pub enum SceneSource {
     File(std::path::PathBuf),
     Builtin(&'static str),
+    /// A `procgen:` name.
+    Generated(String),
 }
 
 /// A scene by what a user typed: a file if the path exists, else a built-in scene by name or
@@ -37,6 +62,12 @@ pub fn find(scene: &str) -> Result<(World, SceneSource), SceneError> {
     let path = Path::new(scene);
     if path.is_file() {
         return Ok((World::load(path)?, SceneSource::File(path.to_path_buf())));
+    }
+    if let Some(parsed) = procgen::parse_name(scene) {
+        return Ok((
+            generated(scene, parsed)?,
+            SceneSource::Generated(scene.to_string()),
+        ));
     }
     let stem = path.file_stem().and_then(|s| s.to_str()).unwrap_or(scene);
     match ALL
