@@ -1,6 +1,6 @@
 //! Procedurally generated worlds: a seeded distribution of layouts for training the weight
 //! policy over many worlds instead of the paper's one junction (a policy trained in a single
-//! world learned that world, docs/policy_training.md).
+//! world learned that world: train/models/README.md).
 //!
 //! Four families, each with its geometry drawn from the seed: corridor junctions (plus, T, L,
 //! straight; 2.6-4 m wide), two rooms joined by a doorway (1.3-2.2 m) with tables, open areas
