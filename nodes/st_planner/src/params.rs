@@ -172,8 +172,14 @@ pub struct ReplanParams {
     pub collision_check_dt_s: f64,
     /// How far ahead a plan is checked against fresh perception, seconds.
     pub collision_horizon_s: f64,
-    /// Clearance below which the footprint counts as colliding, metres.
+    /// Clearance from static obstacles below which the footprint counts as colliding, metres.
+    /// The tracker's stop zone widens the footprint by its `lateral_margin_m` (5 cm), so a plan
+    /// passing a jamb closer than that is one the tracker will not drive: the same 5 cm here.
     pub collision_margin_m: f64,
+    /// Clearance from people below which the footprint counts as colliding, metres. People
+    /// move and are predicted at constant velocity; a margin here turns many plans in a crowd
+    /// into failures and braking (scene 2: more collisions with 5 cm, not fewer).
+    pub people_collision_margin_m: f64,
     /// The goal counts as reached within this distance, metres.
     pub goal_tolerance_m: f64,
     /// ... and below this speed, m/s.
@@ -211,7 +217,8 @@ impl Default for ReplanParams {
             period_s: 1.0,
             collision_check_dt_s: 0.05,
             collision_horizon_s: 3.0,
-            collision_margin_m: 0.0,
+            collision_margin_m: 0.05,
+            people_collision_margin_m: 0.0,
             goal_tolerance_m: 0.3,
             goal_speed_tolerance_mps: 0.1,
             goal_change_m: 0.2,
@@ -392,6 +399,12 @@ impl NodeParams for StPlannerParams {
             60.0,
         )?;
         check_range("replan.collision_margin_m", r.collision_margin_m, -1.0, 2.0)?;
+        check_range(
+            "replan.people_collision_margin_m",
+            r.people_collision_margin_m,
+            -1.0,
+            2.0,
+        )?;
         check_positive("replan.goal_tolerance_m", r.goal_tolerance_m)?;
         check_range(
             "replan.goal_speed_tolerance_mps",

@@ -375,7 +375,8 @@ impl From<Collision> for FailureReason {
 
 /// The first time after `from_s` (trajectory-relative) at which the footprint comes closer
 /// than `replan.collision_margin_m` to a static obstacle (through the covering circles, up to
-/// the trajectory's end) or, within `people_horizon_s`, to a person (moved at constant
+/// the trajectory's end) or, within `people_horizon_s`, closer than
+/// `replan.people_collision_margin_m` to a person (moved at constant
 /// velocity from positions given at trajectory time `from_s`). Constant-velocity predictions
 /// are only trusted over the horizon; static obstacles are checked to the end, so a plan that
 /// ends in a wall is never accepted.
@@ -415,7 +416,7 @@ pub fn first_collision_directed(
     reverse: bool,
 ) -> Option<Collision> {
     let fp = FootprintModel::new(params);
-    let margin = params.replan.collision_margin_m;
+    let margin = Margins::of(params);
     let dt = params.replan.collision_check_dt_s.max(1e-3);
     let end = trajectory.duration_s();
     let mut heading = if start_heading.length() > 0.5 {
@@ -452,12 +453,28 @@ pub fn first_collision_directed(
     None
 }
 
+/// The clearances below which a sample collides.
+#[derive(Clone, Copy, Debug)]
+struct Margins {
+    static_m: f64,
+    people_m: f64,
+}
+
+impl Margins {
+    fn of(params: &StPlannerParams) -> Self {
+        Self {
+            static_m: params.replan.collision_margin_m,
+            people_m: params.replan.people_collision_margin_m,
+        }
+    }
+}
+
 /// The footprint at `p` facing `heading` against the people (moved `rel` seconds, checked
 /// only if `with_people`) and the static field: one sample of [`first_collision_directed`].
 #[allow(clippy::too_many_arguments)]
 fn collision_at(
     fp: &FootprintModel,
-    margin: f64,
+    margin: Margins,
     p: DVec2,
     heading: DVec2,
     rel: f64,
@@ -469,7 +486,7 @@ fn collision_at(
         for &(id, person) in people {
             let c = person.at(rel);
             let (d, _, _) = fp.person_distance(p, heading, c, person.radius_m);
-            if d < margin {
+            if d < margin.people_m {
                 return Some(Collision {
                     time_s: rel,
                     clearance_m: d,
@@ -482,7 +499,7 @@ fn collision_at(
     for &o in &fp.circle_offsets_m {
         let (dist, _) = field.distance_and_gradient(p + o * heading);
         let d = dist - fp.circle_radius_m;
-        if d < margin || dist.is_nan() {
+        if d < margin.static_m || dist.is_nan() {
             return Some(Collision {
                 time_s: rel,
                 clearance_m: d,
@@ -513,7 +530,7 @@ fn start_collision(
     };
     collision_at(
         &FootprintModel::new(params),
-        params.replan.collision_margin_m,
+        Margins::of(params),
         head.position_m,
         heading,
         0.0,
@@ -771,18 +788,14 @@ impl Planner {
             if !tracking_ok {
                 trigger(ReplanReason::TrackingError);
             }
-            if first_collision_directed(
+            if plan_collides(
                 params,
-                &plan.trajectory,
+                plan,
                 rel.max(0.0),
-                params.replan.collision_horizon_s,
                 robot_heading,
                 &people,
-                plan_field(plan, input.field),
-                plan.reverse,
-            )
-            .is_some()
-            {
+                input.field,
+            ) {
                 trigger(ReplanReason::PredictedCollision);
             }
             if plan.braking || rel >= plan.trajectory.duration_s() {
@@ -1124,22 +1137,15 @@ impl Planner {
         let keep = state.plan.as_ref().is_some_and(|plan| {
             let rel = secs_between(now, plan.trajectory.start_time).max(0.0);
             rel < plan.trajectory.duration_s()
-                && first_collision_directed(
-                    params,
-                    &plan.trajectory,
-                    rel,
-                    params.replan.collision_horizon_s,
-                    robot_heading,
-                    people,
-                    plan_field(plan, field),
-                    plan.reverse,
-                )
-                .is_none()
+                && !plan_collides(params, plan, rel, robot_heading, people, field)
         });
         // Static failures only: blocked by people, waiting for them to pass is right (and a
         // plan that wants to reverse is usually a person just ahead). `Unreachable` is not one
         // either: it means the robot already stands at the reachable point nearest to a goal
         // it cannot reach, and backing out would only shuttle it away and back.
+        // A person already in contact with the body is the exception: in a doorway the robot
+        // blocks their way as much as they block the robot's, so nobody passes until it backs
+        // away (the back-out moves away from them, `reverse_clear_of_people`).
         let static_failure = matches!(
             failure,
             FailureReason::InCollision {
@@ -1147,10 +1153,19 @@ impl Planner {
                 ..
             }
         );
+        let pressed = matches!(
+            failure,
+            FailureReason::InCollision {
+                with_person: Some(_),
+                time_s,
+                clearance_m,
+                ..
+            } if time_s <= PRESSED_WITHIN_S && clearance_m < 0.0
+        );
         let n = params.replan.recovery_after_failures;
         let stuck = !keep
             && n > 0
-            && static_failure
+            && (static_failure || pressed)
             && state.consecutive_failures >= n
             && robot.velocity_mps.length() <= params.replan.goal_speed_tolerance_mps;
         if stuck && let Some(trajectory) = back_out(params, robot, people, input, &goal) {
@@ -1232,6 +1247,10 @@ impl Planner {
     }
 }
 
+/// A failed plan whose collision with a person comes this soon, with the clearance already
+/// negative, is a person pressed against the robot rather than one in its way ahead, s.
+const PRESSED_WITHIN_S: f64 = 0.2;
+
 /// The back-out arc for a robot stopped where no forward plan is collision-free: among arcs
 /// of `replan.recovery_distance_m` (or half that) at a few curvatures up to 90 % of the
 /// steering limit, the collision-free one (static obstacles to its end, people over the
@@ -1289,18 +1308,7 @@ fn back_out(
                 r.recovery_speed_mps,
                 input.now,
             );
-            if first_collision_directed(
-                params,
-                &tr,
-                0.0,
-                r.collision_horizon_s,
-                heading,
-                people,
-                &NoObstacles,
-                true,
-            )
-            .is_none()
-            {
+            if reverse_clear_of_people(params, &fp, &tr, 0.0, heading, people) {
                 best = Some((score, tr));
             }
         }
@@ -1341,6 +1349,88 @@ fn backs_out_clear(
         }
     }
     c >= params.replan.collision_margin_m || c > c0 + 0.02
+}
+
+/// Whether backing along `trajectory` from its time `from_s` (over the collision horizon)
+/// keeps clear of the people: clear of everyone by `people_collision_margin_m`, except that a
+/// person already closer than that at the start (pressed against the robot, which in a
+/// doorway neither can pass) must only never get closer and end farther away, the way
+/// [`backs_out_clear`] treats a jamb the robot stands against. `heading` is the body's heading
+/// at `from_s`; backwards, it stays opposite to the velocity.
+fn reverse_clear_of_people(
+    params: &StPlannerParams,
+    fp: &FootprintModel,
+    trajectory: &PolyTrajectory,
+    from_s: f64,
+    heading: DVec2,
+    people: &[(u64, MovingDisc)],
+) -> bool {
+    let margin = params.replan.people_collision_margin_m;
+    let dt = params.replan.collision_check_dt_s.max(1e-3);
+    let end = trajectory
+        .duration_s()
+        .min(from_s + params.replan.collision_horizon_s.max(0.0));
+    let mut heading = if heading.length() > 0.5 {
+        heading.normalize()
+    } else {
+        DVec2::X
+    };
+    let start = trajectory.eval_rel(from_s).position_m;
+    let start_clearance: Vec<f64> = people
+        .iter()
+        .map(|(_, q)| fp.person_distance(start, heading, q.at(0.0), q.radius_m).0)
+        .collect();
+    let steps = (((end - from_s) / dt).ceil().max(0.0) as usize).min(100_000);
+    let mut last = start_clearance.clone();
+    for k in 1..=steps {
+        let t = (from_s + k as f64 * dt).min(end);
+        let st = trajectory.eval_rel(t);
+        let speed = st.velocity_mps.length();
+        if speed >= params.heading_speed_eps_mps {
+            heading = -st.velocity_mps / speed;
+        }
+        for (i, (_, q)) in people.iter().enumerate() {
+            let d = fp
+                .person_distance(st.position_m, heading, q.at(t - from_s), q.radius_m)
+                .0;
+            if d.is_nan() || d < start_clearance[i].min(margin) - 1e-9 {
+                return false;
+            }
+            last[i] = d;
+        }
+    }
+    start_clearance
+        .iter()
+        .zip(&last)
+        .all(|(&d0, &d)| d0 >= margin || d > d0 + 0.02 || steps == 0)
+}
+
+/// Whether the plan in force collides from its time `rel` on: a forward plan by
+/// [`first_collision_directed`]; a back-out arc against the people by
+/// [`reverse_clear_of_people`] (its static side was checked when it was made).
+fn plan_collides(
+    params: &StPlannerParams,
+    plan: &Plan,
+    rel: f64,
+    robot_heading: DVec2,
+    people: &[(u64, MovingDisc)],
+    field: &dyn DistanceField,
+) -> bool {
+    if plan.reverse {
+        let fp = FootprintModel::new(params);
+        return !reverse_clear_of_people(params, &fp, &plan.trajectory, rel, robot_heading, people);
+    }
+    first_collision_directed(
+        params,
+        &plan.trajectory,
+        rel,
+        params.replan.collision_horizon_s,
+        robot_heading,
+        people,
+        plan_field(plan, field),
+        false,
+    )
+    .is_some()
 }
 
 /// The static field a plan is re-checked against: a back-out arc was checked against it when

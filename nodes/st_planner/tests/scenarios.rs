@@ -909,9 +909,10 @@ fn without_the_back_out_the_robot_stays_stuck_at_the_door() {
 
 #[test]
 fn no_back_out_while_a_person_blocks_the_way() {
-    // Failures against a person are waited out, not backed away from.
+    // Failures against a person in the way, not touching the robot, are waited out, not
+    // backed away from (0.35 m between the bumper and the person).
     let params = StPlannerParams::default();
-    let world = World::new(corridor(), vec![person(1, 0.9, 0.0, 0.0, 0.0)]);
+    let world = World::new(corridor(), vec![person(1, 1.5, 0.0, 0.0, 0.0)]);
     let goal = Goal::stop_at(DVec2::new(8.0, 0.0));
     let mut state = PlannerState::default();
     let robot = robot_at(0.0, 0.0, 0.0, 0.0);
@@ -920,6 +921,38 @@ fn no_back_out_while_a_person_blocks_the_way() {
         let out = Planner::update(&params, &mut state, world.input(now, robot, Some(goal)));
         assert!(!out.status.recovering, "cycle {k}: {:?}", out.status);
     }
+}
+
+#[test]
+fn a_person_pressed_against_the_bumper_in_a_doorway_is_backed_away_from() {
+    // Facing the door, a person standing in it with their body against the bumper (0.15 m
+    // overlap): neither can pass. The robot backs away from them, never toward a wall, and
+    // then waits clear of them instead of pushing.
+    let params = StPlannerParams::default();
+    let mut world = scene3_door();
+    world.people = vec![person(1, -0.3, 0.0, 0.0, 0.0)];
+    let goal = Goal::stop_at(DVec2::new(3.0, 0.0));
+    let fp = swan_st_planner::cost::FootprintModel::new(&params);
+    let clearance = |r: &RobotState| {
+        fp.person_distance(
+            r.pose.position(),
+            r.pose.heading(),
+            DVec2::new(-0.3, 0.0),
+            0.3,
+        )
+        .0
+    };
+    let start = robot_at(-1.3, 0.0, 0.0, 0.0);
+    assert!(clearance(&start) < 0.0);
+    let (last, min_wall, reached, reversing) =
+        closed_loop_with_reversing(&params, &world, start, goal, 10.0);
+    assert!(!reached);
+    assert!(reversing > 0, "did not back away, robot at {:?}", last.pose);
+    assert!(clearance(&last) > 0.1, "still against the person: {last:?}");
+    assert!(
+        min_wall > 0.0,
+        "touched the door frame: clearance {min_wall}"
+    );
 }
 
 #[test]
