@@ -21,6 +21,17 @@ class SwanEnvTest(unittest.TestCase):
             check_env(env, skip_render_check=True)
             self.assertEqual(env.action_space.shape, (5,) if controller == "planner" else (4,))
 
+    def test_generated_worlds(self):
+        env = short_env(scene="procgen")
+        check_env(env, skip_render_check=True)
+        # Each seed its own world: the first maps of six seeds are not all the same (an open
+        # world's may be empty), and a seed's repeat is identical.
+        first = [env.reset(seed=s)[0]["maps"] for s in range(1, 7)]
+        self.assertGreater(len({m.tobytes() for m in first}), 1)
+        np.testing.assert_array_equal(env.reset(seed=1)[0]["maps"], first[0])
+        with self.assertRaises(ValueError):
+            short_env(scene="procgen:castle")
+
     def test_observation_and_reward_contract(self):
         env = short_env(time_limit_s=3.0)
         obs, info = env.reset(seed=3)
