@@ -24,11 +24,16 @@ class SwanEnvTest(unittest.TestCase):
     def test_generated_worlds(self):
         env = short_env(scene="procgen")
         check_env(env, skip_render_check=True)
-        # Each seed its own world: the first maps of six seeds are not all the same (an open
-        # world's may be empty), and a seed's repeat is identical.
-        first = [env.reset(seed=s)[0]["maps"] for s in range(1, 7)]
+        # Episodes differ by seed and repeat exactly (the maps after the first step: the
+        # reset's come before any scan). Which world each seed draws is tested in Rust
+        # (nodes/eval/tests/rl.rs); here, that the scene name reaches it.
+        def after_one_step(seed):
+            env.reset(seed=seed)
+            return env.step(np.zeros(5, np.float32))[0]["maps"]
+
+        first = [after_one_step(s) for s in range(1, 7)]
         self.assertGreater(len({m.tobytes() for m in first}), 1)
-        np.testing.assert_array_equal(env.reset(seed=1)[0]["maps"], first[0])
+        np.testing.assert_array_equal(after_one_step(1), first[0])
         with self.assertRaises(ValueError):
             short_env(scene="procgen:castle")
 
