@@ -13,7 +13,7 @@
 //! nothing here reads them.
 
 use crate::world::{
-    BoxSpec, ObstacleSpec, PedestrianSpec, RobotTaskSpec, SceneError, SceneFile, WallSpec, World,
+    ObstacleSpec, PedestrianSpec, RobotTaskSpec, SceneError, SceneFile, WallSpec, World,
 };
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -224,17 +224,6 @@ fn rect_wall(x0: f64, y0: f64, x1: f64, y1: f64) -> WallSpec {
     }
 }
 
-fn box_obstacle(center: [f64; 2], size: [f64; 2], yaw_rad: f64) -> ObstacleSpec {
-    ObstacleSpec {
-        box_: Some(BoxSpec {
-            center,
-            size,
-            yaw_rad,
-        }),
-        polygon: None,
-    }
-}
-
 /// Corridors of one width meeting at the origin; arms east, north, west, south (present or
 /// not), the robot starting at one arm's end facing the junction, its goal another arm's end.
 fn corridors(rng: &mut ChaCha8Rng) -> Option<SceneFile> {
@@ -351,6 +340,30 @@ fn across(d: usize) -> DVec2 {
     along((d + 1) % 4)
 }
 
+/// A scene with one start and one goal (the name is set by [`generate_spec`]).
+fn one_task(
+    description: String,
+    bounds: [f64; 4],
+    walls: Vec<WallSpec>,
+    obstacles: Vec<ObstacleSpec>,
+    pedestrians: Vec<PedestrianSpec>,
+    (start, yaw, goal): (DVec2, f64, DVec2),
+) -> SceneFile {
+    SceneFile {
+        name: String::new(),
+        description,
+        bounds,
+        walls,
+        obstacles,
+        pedestrians,
+        robot: RobotTaskSpec {
+            starts: vec![[start.x, start.y, yaw]],
+            goals: vec![[goal.x, goal.y]],
+            min_start_goal_distance_m: 0.0,
+        },
+    }
+}
+
 /// A uniformly drawn point of `[x0, x1] x [y0, y1]` clear of everything by `clearance`.
 fn free_point(
     rng: &mut ChaCha8Rng,
@@ -374,8 +387,8 @@ fn rooms(rng: &mut ChaCha8Rng) -> Option<SceneFile> {
     let (lo, hi) = (yd - 0.5 * door, yd + 0.5 * door);
     let walls = vec![rect_wall(x0, y0, x1, y1)];
     let mut obstacles = vec![
-        box_obstacle([xw, 0.5 * (y0 + lo)], [0.3, lo - y0], 0.0),
-        box_obstacle([xw, 0.5 * (hi + y1)], [0.3, y1 - hi], 0.0),
+        ObstacleSpec::rectangle([xw, 0.5 * (y0 + lo)], [0.3, lo - y0], 0.0),
+        ObstacleSpec::rectangle([xw, 0.5 * (hi + y1)], [0.3, y1 - hi], 0.0),
     ];
     let west_first = rng.random_bool(0.5);
     let side = |west: bool| if west { -1.0 } else { 1.0 };
@@ -408,7 +421,7 @@ fn rooms(rng: &mut ChaCha8Rng) -> Option<SceneFile> {
                     .is_some_and(|b| (dvec(b.center) - c).length() < r + 0.5 * b.size[0] + 1.5)
             });
             if !(near_walls || near_task || near_table) {
-                obstacles.push(box_obstacle([c.x, c.y], size, yaw));
+                obstacles.push(ObstacleSpec::rectangle([c.x, c.y], size, yaw));
                 break;
             }
         }
@@ -450,22 +463,18 @@ fn rooms(rng: &mut ChaCha8Rng) -> Option<SceneFile> {
             pedestrians.push(ped(&route));
         }
     }
-    Some(SceneFile {
-        name: String::new(),
-        description: format!(
-            "two rooms, a {door:.1} m doorway, {tables} tables, {} pedestrians",
-            pedestrians.len()
-        ),
+    let description = format!(
+        "two rooms, a {door:.1} m doorway, {tables} tables, {} pedestrians",
+        pedestrians.len()
+    );
+    Some(one_task(
+        description,
         bounds,
         walls,
         obstacles,
         pedestrians,
-        robot: RobotTaskSpec {
-            starts: vec![[start.x, start.y, start_yaw]],
-            goals: vec![[goal.x, goal.y]],
-            min_start_goal_distance_m: 0.0,
-        },
-    })
+        (start, start_yaw, goal),
+    ))
 }
 
 /// Random people routes across an open area: from one side of the robot's line to the
@@ -542,7 +551,11 @@ fn obstacles(rng: &mut ChaCha8Rng) -> Option<SceneFile> {
             .all(|(q, rq)| (*q - c).length() > r + rq + 1.4);
         if clear_of_task && apart {
             placed.push((c, r));
-            obstacles.push(box_obstacle([c.x, c.y], size, rng.random_range(0.0..PI)));
+            obstacles.push(ObstacleSpec::rectangle(
+                [c.x, c.y],
+                size,
+                rng.random_range(0.0..PI),
+            ));
         }
     }
     let walls = if walled {
@@ -559,23 +572,19 @@ fn obstacles(rng: &mut ChaCha8Rng) -> Option<SceneFile> {
         [-hw + 0.8, -hh + 0.8, hw - 0.8, hh - 0.8],
         people,
     );
-    Some(SceneFile {
-        name: String::new(),
-        description: format!(
-            "open area, {} obstacles, {} pedestrians",
-            obstacles.len(),
-            pedestrians.len()
-        ),
+    let description = format!(
+        "open area, {} obstacles, {} pedestrians",
+        obstacles.len(),
+        pedestrians.len()
+    );
+    Some(one_task(
+        description,
         bounds,
         walls,
         obstacles,
         pedestrians,
-        robot: RobotTaskSpec {
-            starts: vec![[start.x, start.y, yaw]],
-            goals: vec![[goal.x, goal.y]],
-            min_start_goal_distance_m: 0.0,
-        },
-    })
+        (start, yaw, goal),
+    ))
 }
 
 /// An open area (walled or not) with a dense crowd and no obstacles.
@@ -597,19 +606,15 @@ fn crowd(rng: &mut ChaCha8Rng) -> Option<SceneFile> {
         [-hw + 0.8, -hh + 0.8, hw - 0.8, hh - 0.8],
         people,
     );
-    Some(SceneFile {
-        name: String::new(),
-        description: format!("open area, {} pedestrians", pedestrians.len()),
+    let description = format!("open area, {} pedestrians", pedestrians.len());
+    Some(one_task(
+        description,
         bounds,
         walls,
-        obstacles: Vec::new(),
+        Vec::new(),
         pedestrians,
-        robot: RobotTaskSpec {
-            starts: vec![[start.x, start.y, yaw]],
-            goals: vec![[goal.x, goal.y]],
-            min_start_goal_distance_m: 0.0,
-        },
-    })
+        (start, yaw, goal),
+    ))
 }
 
 #[cfg(test)]

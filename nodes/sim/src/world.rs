@@ -43,6 +43,20 @@ pub struct ObstacleSpec {
     pub polygon: Option<Vec<[f64; 2]>>,
 }
 
+impl ObstacleSpec {
+    /// A `box` obstacle.
+    pub fn rectangle(center: [f64; 2], size: [f64; 2], yaw_rad: f64) -> Self {
+        Self {
+            box_: Some(BoxSpec {
+                center,
+                size,
+                yaw_rad,
+            }),
+            polygon: None,
+        }
+    }
+}
+
 /// What a pedestrian does at the end of its route.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]

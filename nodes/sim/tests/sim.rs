@@ -473,14 +473,7 @@ mod arbitrary_scenes {
         let obstacles = proptest::collection::vec(
             prop_oneof![
                 (point(), [coord(), coord()], coord()).prop_map(|(center, size, yaw_rad)| {
-                    ObstacleSpec {
-                        box_: Some(BoxSpec {
-                            center,
-                            size,
-                            yaw_rad,
-                        }),
-                        polygon: None,
-                    }
+                    ObstacleSpec::rectangle(center, size, yaw_rad)
                 }),
                 proptest::collection::vec(point(), 0..6).prop_map(|p| ObstacleSpec {
                     box_: None,
