@@ -558,6 +558,28 @@ fn obstacles(rng: &mut ChaCha8Rng) -> Option<SceneFile> {
             ));
         }
     }
+    open_area(rng, hw, hh, walled, obstacles, 8..=20, (start, yaw, goal))
+}
+
+/// An open area (walled or not) with a dense crowd and no obstacles.
+fn crowd(rng: &mut ChaCha8Rng) -> Option<SceneFile> {
+    let (hw, hh) = (rng.random_range(8.0..11.0), rng.random_range(5.0..8.0));
+    let walled = rng.random_bool(0.5);
+    let task = across_task(rng, hw, hh);
+    open_area(rng, hw, hh, walled, Vec::new(), 15..=32, task)
+}
+
+/// The rest of an open area of half-extents `hw`, `hh` around its `obstacles`: the walls if
+/// `walled`, and a number of people drawn from `people` on [`open_routes`].
+fn open_area(
+    rng: &mut ChaCha8Rng,
+    hw: f64,
+    hh: f64,
+    walled: bool,
+    obstacles: Vec<ObstacleSpec>,
+    people: std::ops::RangeInclusive<usize>,
+    task: (DVec2, f64, DVec2),
+) -> Option<SceneFile> {
     let walls = if walled {
         vec![rect_wall(-hw, -hh, hw, hh)]
     } else {
@@ -565,55 +587,29 @@ fn obstacles(rng: &mut ChaCha8Rng) -> Option<SceneFile> {
     };
     let bounds = [-hw - 0.5, -hh - 0.5, hw + 0.5, hh + 0.5];
     let world = probe(bounds, &walls, &obstacles)?;
-    let people = rng.random_range(8..=20);
+    let people = rng.random_range(people);
     let pedestrians = open_routes(
         rng,
         &world,
         [-hw + 0.8, -hh + 0.8, hw - 0.8, hh - 0.8],
         people,
     );
-    let description = format!(
-        "open area, {} obstacles, {} pedestrians",
-        obstacles.len(),
-        pedestrians.len()
-    );
+    let description = if obstacles.is_empty() {
+        format!("open area, {} pedestrians", pedestrians.len())
+    } else {
+        format!(
+            "open area, {} obstacles, {} pedestrians",
+            obstacles.len(),
+            pedestrians.len()
+        )
+    };
     Some(one_task(
         description,
         bounds,
         walls,
         obstacles,
         pedestrians,
-        (start, yaw, goal),
-    ))
-}
-
-/// An open area (walled or not) with a dense crowd and no obstacles.
-fn crowd(rng: &mut ChaCha8Rng) -> Option<SceneFile> {
-    let (hw, hh) = (rng.random_range(8.0..11.0), rng.random_range(5.0..8.0));
-    let walled = rng.random_bool(0.5);
-    let (start, yaw, goal) = across_task(rng, hw, hh);
-    let walls = if walled {
-        vec![rect_wall(-hw, -hh, hw, hh)]
-    } else {
-        Vec::new()
-    };
-    let bounds = [-hw - 0.5, -hh - 0.5, hw + 0.5, hh + 0.5];
-    let world = probe(bounds, &walls, &[])?;
-    let people = rng.random_range(15..=32);
-    let pedestrians = open_routes(
-        rng,
-        &world,
-        [-hw + 0.8, -hh + 0.8, hw - 0.8, hh - 0.8],
-        people,
-    );
-    let description = format!("open area, {} pedestrians", pedestrians.len());
-    Some(one_task(
-        description,
-        bounds,
-        walls,
-        Vec::new(),
-        pedestrians,
-        (start, yaw, goal),
+        task,
     ))
 }
 
