@@ -417,15 +417,45 @@ pub fn first_collision_directed(
 ) -> Option<Collision> {
     let fp = FootprintModel::new(params);
     let margin = Margins::of(params);
-    let dt = params.replan.collision_check_dt_s.max(1e-3);
     let end = trajectory.duration_s();
+    body_samples(params, trajectory, from_s, end, start_heading, reverse, 0).find_map(
+        |(t, position, heading)| {
+            let rel = t - from_s;
+            collision_at(
+                &fp,
+                margin,
+                position,
+                heading,
+                rel,
+                rel <= people_horizon_s,
+                people,
+                field,
+            )
+        },
+    )
+}
+
+/// The body along `trajectory` every `collision_check_dt_s` from `from_s` to `end`
+/// (trajectory-relative), from the `first`-th sample on: `(t, position, heading)`. The
+/// heading follows the velocity (its opposite when `reverse`), starting from
+/// `start_heading` and held where the speed is too low to tell.
+fn body_samples<'a>(
+    params: &'a StPlannerParams,
+    trajectory: &'a PolyTrajectory,
+    from_s: f64,
+    end: f64,
+    start_heading: DVec2,
+    reverse: bool,
+    first: usize,
+) -> impl Iterator<Item = (f64, DVec2, DVec2)> + 'a {
+    let dt = params.replan.collision_check_dt_s.max(1e-3);
     let mut heading = if start_heading.length() > 0.5 {
         start_heading.normalize()
     } else {
         DVec2::X
     };
     let steps = (((end - from_s) / dt).ceil().max(0.0) as usize).min(100_000);
-    for k in 0..=steps {
+    (first..=steps).map(move |k| {
         let t = (from_s + k as f64 * dt).min(end);
         let st = trajectory.eval_rel(t);
         let speed = st.velocity_mps.length();
@@ -435,22 +465,8 @@ pub fn first_collision_directed(
                 heading = -heading;
             }
         }
-        let rel = t - from_s;
-        let c = collision_at(
-            &fp,
-            margin,
-            st.position_m,
-            heading,
-            rel,
-            rel <= people_horizon_s,
-            people,
-            field,
-        );
-        if c.is_some() {
-            return c;
-        }
-    }
-    None
+        (t, st.position_m, heading)
+    })
 }
 
 /// The clearances below which a sample collides.
@@ -1366,11 +1382,10 @@ fn reverse_clear_of_people(
     people: &[(u64, MovingDisc)],
 ) -> bool {
     let margin = params.replan.people_collision_margin_m;
-    let dt = params.replan.collision_check_dt_s.max(1e-3);
     let end = trajectory
         .duration_s()
         .min(from_s + params.replan.collision_horizon_s.max(0.0));
-    let mut heading = if heading.length() > 0.5 {
+    let start_heading = if heading.length() > 0.5 {
         heading.normalize()
     } else {
         DVec2::X
@@ -1378,20 +1393,18 @@ fn reverse_clear_of_people(
     let start = trajectory.eval_rel(from_s).position_m;
     let start_clearance: Vec<f64> = people
         .iter()
-        .map(|(_, q)| fp.person_distance(start, heading, q.at(0.0), q.radius_m).0)
+        .map(|(_, q)| {
+            fp.person_distance(start, start_heading, q.at(0.0), q.radius_m)
+                .0
+        })
         .collect();
-    let steps = (((end - from_s) / dt).ceil().max(0.0) as usize).min(100_000);
     let mut last = start_clearance.clone();
-    for k in 1..=steps {
-        let t = (from_s + k as f64 * dt).min(end);
-        let st = trajectory.eval_rel(t);
-        let speed = st.velocity_mps.length();
-        if speed >= params.heading_speed_eps_mps {
-            heading = -st.velocity_mps / speed;
-        }
+    let mut steps = 0;
+    for (t, position, heading) in body_samples(params, trajectory, from_s, end, heading, true, 1) {
+        steps += 1;
         for (i, (_, q)) in people.iter().enumerate() {
             let d = fp
-                .person_distance(st.position_m, heading, q.at(t - from_s), q.radius_m)
+                .person_distance(position, heading, q.at(t - from_s), q.radius_m)
                 .0;
             if d.is_nan() || d < start_clearance[i].min(margin) - 1e-9 {
                 return false;
