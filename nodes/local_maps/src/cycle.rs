@@ -155,17 +155,19 @@ mod tests {
 
     #[test]
     fn pairs_two_lidars_at_the_same_rate() {
-        let mut c = ScanCycle::new(2, 0.5, 0.05);
         // Either lidar first; scans of the same stamp pair from the very first.
-        for k in 0..5 {
-            let s = t(0.1 * k as f64);
-            assert!(c.add(0, s, k).is_empty());
-            let done = c.add(1, s, k);
-            assert_eq!(done.len(), 1);
-            assert_eq!(lidars_of(&done[0]), vec![0, 1]);
-            assert_eq!(done[0].stamp, s);
-            assert_eq!(done[0].lidars_seen, 2);
-            assert!(done[0].missing.is_empty());
+        for (a, b) in [(0, 1), (1, 0)] {
+            let mut c = ScanCycle::new(2, 0.5, 0.05);
+            for k in 0..5 {
+                let s = t(0.1 * k as f64);
+                assert!(c.add(a, s, k).is_empty());
+                let done = c.add(b, s, k);
+                assert_eq!(done.len(), 1);
+                assert_eq!(lidars_of(&done[0]), vec![a, b]);
+                assert_eq!(done[0].stamp, s);
+                assert_eq!(done[0].lidars_seen, 2);
+                assert!(done[0].missing.is_empty());
+            }
         }
     }
 
@@ -182,19 +184,6 @@ mod tests {
         assert_eq!(done[0].lidars_seen, 1);
         // Lidar 1 was seen 0.1 s before: late, not missing.
         assert!(done[0].missing.is_empty());
-    }
-
-    #[test]
-    fn rear_first_pairs_too() {
-        let mut c = ScanCycle::new(2, 0.5, 0.05);
-        for k in 0..3 {
-            let s = t(0.1 * k as f64);
-            assert!(c.add(1, s, k).is_empty());
-            let done = c.add(0, s, k);
-            assert_eq!(done.len(), 1);
-            assert_eq!(lidars_of(&done[0]), vec![1, 0]);
-            assert_eq!(done[0].stamp, s);
-        }
     }
 
     #[test]
