@@ -405,11 +405,13 @@ fn bad_actions_are_typed_errors() {
 fn a_procgen_distribution_draws_each_episodes_world_from_its_seed() {
     use swan_sim::procgen::Family;
     let world_of = |env: &RlEnv| env.episode().expect("episode").sim().world().name.clone();
-    let mut env = RlEnv::new(RlParams {
-        scene: "procgen".into(),
-        ..params(60.0)
-    })
-    .expect("env");
+    let env_on = |scene: &str| {
+        RlEnv::new(RlParams {
+            scene: scene.into(),
+            ..params(60.0)
+        })
+    };
+    let mut env = env_on("procgen").expect("env");
     let first = env.reset(3).expect("reset");
     assert_eq!(
         world_of(&env),
@@ -424,30 +426,18 @@ fn a_procgen_distribution_draws_each_episodes_world_from_its_seed() {
     // The same seed gives the same world and episode again.
     assert!(env.reset(3).expect("reset") == first);
 
-    let mut rooms = RlEnv::new(RlParams {
-        scene: "procgen:rooms".into(),
-        ..params(60.0)
-    })
-    .expect("env");
+    let mut rooms = env_on("procgen:rooms").expect("env");
     for seed in [1, 2] {
         rooms.reset(seed).expect("reset");
         assert_eq!(world_of(&rooms), format!("procgen:rooms:{seed}"));
     }
     // With a seed in the name it is one world for every episode.
-    let mut one = RlEnv::new(RlParams {
-        scene: "procgen:rooms:7".into(),
-        ..params(60.0)
-    })
-    .expect("env");
+    let mut one = env_on("procgen:rooms:7").expect("env");
     for seed in [1, 2] {
         one.reset(seed).expect("reset");
         assert_eq!(world_of(&one), "procgen:rooms:7");
     }
-    let e = RlEnv::new(RlParams {
-        scene: "procgen:castle".into(),
-        ..params(60.0)
-    })
-    .expect_err("unknown family");
+    let e = env_on("procgen:castle").expect_err("unknown family");
     assert!(
         matches!(&e, RlError::BadParam(m) if m.contains("`castle`")),
         "{e}"
