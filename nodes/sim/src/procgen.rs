@@ -163,7 +163,6 @@ fn dvec(p: [f64; 2]) -> DVec2 {
 
 /// The static part of a scene, as a world to test candidate points and legs against.
 fn probe(bounds: [f64; 4], walls: &[WallSpec], obstacles: &[ObstacleSpec]) -> Option<World> {
-    let c = [0.5 * (bounds[0] + bounds[2]), 0.5 * (bounds[1] + bounds[3])];
     let spec = SceneFile {
         name: "probe".into(),
         description: String::new(),
@@ -172,22 +171,12 @@ fn probe(bounds: [f64; 4], walls: &[WallSpec], obstacles: &[ObstacleSpec]) -> Op
         obstacles: obstacles.to_vec(),
         pedestrians: Vec::new(),
         robot: RobotTaskSpec {
-            starts: vec![[c[0], c[1], 0.0]],
-            goals: vec![c],
+            starts: Vec::new(),
+            goals: Vec::new(),
             min_start_goal_distance_m: 0.0,
         },
     };
-    // The centre may lie in an obstacle; only the geometry matters here.
-    let mut spec = spec;
-    for dx in [0.0, 1.0, -1.0, 2.0, -2.0, 3.0] {
-        let p = [c[0] + dx, c[1] + 0.37 * dx];
-        spec.robot.starts = vec![[p[0], p[1], 0.0]];
-        spec.robot.goals = vec![p];
-        if let Ok(w) = World::from_spec(&spec, Path::new("probe")) {
-            return Some(w);
-        }
-    }
-    None
+    World::static_geometry(&spec, Path::new("probe")).ok()
 }
 
 /// Clear of static geometry by `clearance` and inside the bounds.

@@ -173,6 +173,26 @@ fn v(p: [f64; 2]) -> DVec2 {
     DVec2::new(p[0], p[1])
 }
 
+fn invalid(path: &Path, entry: String, message: String) -> SceneError {
+    SceneError::Invalid {
+        path: path.to_path_buf(),
+        entry,
+        message,
+    }
+}
+
+fn check_finite(path: &Path, entry: &str, xs: &[f64]) -> Result<(), SceneError> {
+    if xs.iter().all(|x| x.is_finite()) {
+        Ok(())
+    } else {
+        Err(invalid(
+            path,
+            entry.to_string(),
+            format!("non-finite value in {xs:?}"),
+        ))
+    }
+}
+
 fn fmt_pt(p: DVec2) -> String {
     format!("({}, {})", p.x, p.y)
 }
@@ -196,23 +216,12 @@ impl World {
         Self::from_spec(&file, path)
     }
 
-    /// Validates a scene and builds its geometry; `path` is only used in error messages.
-    pub fn from_spec(file: &SceneFile, path: &Path) -> Result<World, SceneError> {
-        let bad = |entry: String, message: String| SceneError::Invalid {
-            path: path.to_path_buf(),
-            entry,
-            message,
-        };
-        let finite = |entry: &str, xs: &[f64]| -> Result<(), SceneError> {
-            if xs.iter().all(|x| x.is_finite()) {
-                Ok(())
-            } else {
-                Err(bad(
-                    entry.to_string(),
-                    format!("non-finite value in {xs:?}"),
-                ))
-            }
-        };
+    /// Checks a scene's bounds, walls and obstacles and builds its static geometry alone: no
+    /// pedestrians, starts or goals (those of `file` are ignored). What a scene generator tests
+    /// candidate routes and tasks against before the scene is whole.
+    pub fn static_geometry(file: &SceneFile, path: &Path) -> Result<World, SceneError> {
+        let bad = |entry: String, message: String| invalid(path, entry, message);
+        let finite = |entry: &str, xs: &[f64]| check_finite(path, entry, xs);
         finite("bounds", &file.bounds)?;
         let [x0, y0, x1, y1] = file.bounds;
         if !(x1 > x0 && y1 > y0) {
@@ -328,7 +337,7 @@ impl World {
             }
         }
 
-        let world_probe = World {
+        Ok(World {
             name: file.name.clone(),
             description: file.description.clone(),
             bounds_min: bmin,
@@ -341,7 +350,16 @@ impl World {
             starts: Vec::new(),
             goals: Vec::new(),
             min_start_goal_distance_m: file.robot.min_start_goal_distance_m,
-        };
+        })
+    }
+
+    /// Validates a scene and builds its geometry; `path` is only used in error messages.
+    pub fn from_spec(file: &SceneFile, path: &Path) -> Result<World, SceneError> {
+        let world_probe = Self::static_geometry(file, path)?;
+        let bad = |entry: String, message: String| invalid(path, entry, message);
+        let finite = |entry: &str, xs: &[f64]| check_finite(path, entry, xs);
+        let (bmin, bmax) = (world_probe.bounds_min, world_probe.bounds_max);
+        let in_bounds = |p: DVec2| p.x >= bmin.x && p.x <= bmax.x && p.y >= bmin.y && p.y <= bmax.y;
         let point_problem = |p: DVec2, clearance: f64| -> Option<String> {
             if !in_bounds(p) {
                 return Some(format!("point {} outside bounds", fmt_pt(p)));
