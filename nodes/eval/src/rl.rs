@@ -331,10 +331,7 @@ impl RlEnv {
     }
 
     fn generated_sim(family: Option<Family>, seed: u64, lp: &LoopParams) -> Result<Sim, RlError> {
-        let world = procgen::generate(family, seed).map_err(|source| ProtocolError::Scene {
-            scene: format!("procgen world of seed {seed}"),
-            source,
-        })?;
+        let world = procgen::generate(family, seed);
         let mut sp = lp.sim.clone();
         sp.scene_file = world.name.clone();
         let name = world.name.clone();

@@ -16,7 +16,7 @@ fn main() -> anyhow::Result<()> {
     std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;
     for family in Family::ALL {
         for seed in 0..n {
-            let world = generate(Some(family), seed)?;
+            let world = generate(Some(family), seed);
             let params = SimParams::default();
             let fp = params.robot.footprint;
             let sim = Sim::new(params, world.clone())?;

@@ -12,9 +12,7 @@
 //! The test scenes are not in the distribution: their exact layouts are never generated, and
 //! nothing here reads them.
 
-use crate::world::{
-    ObstacleSpec, PedestrianSpec, RobotTaskSpec, SceneError, SceneFile, WallSpec, World,
-};
+use crate::world::{ObstacleSpec, PedestrianSpec, RobotTaskSpec, SceneFile, WallSpec, World};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use std::f64::consts::{FRAC_PI_2, PI};
@@ -123,13 +121,17 @@ pub fn parse_name(name: &str) -> Option<Result<ProcgenName, String>> {
 }
 
 /// The world of `seed` in `family` (`None`: the family drawn from the seed).
-pub fn generate(family: Option<Family>, seed: u64) -> Result<World, SceneError> {
-    let spec = generate_spec(family, seed);
-    World::from_spec(&spec, Path::new(&spec.name))
+pub fn generate(family: Option<Family>, seed: u64) -> World {
+    generate_both(family, seed).1
 }
 
 /// The scene file of [`generate`], e.g. to write it as YAML.
 pub fn generate_spec(family: Option<Family>, seed: u64) -> SceneFile {
+    generate_both(family, seed).0
+}
+
+/// The first layout of the seed's streams that [`World::from_spec`] accepts, and its world.
+fn generate_both(family: Option<Family>, seed: u64) -> (SceneFile, World) {
     let family = family.unwrap_or_else(|| Family::of_seed(seed));
     // Layouts are drawn by rejection; an attempt that cannot place everything starts over
     // with the next stream, so every seed gives a world.
@@ -143,8 +145,8 @@ pub fn generate_spec(family: Option<Family>, seed: u64) -> SceneFile {
         };
         if let Some(mut spec) = spec {
             spec.name = format!("{PREFIX}:{}:{seed}", family.as_str());
-            if World::from_spec(&spec, Path::new(&spec.name)).is_ok() {
-                return spec;
+            if let Ok(world) = World::from_spec(&spec, Path::new(&spec.name)) {
+                return (spec, world);
             }
         }
     }
@@ -651,8 +653,7 @@ mod tests {
     fn every_family_gives_valid_worlds_the_robot_can_cross() {
         for family in Family::ALL {
             for seed in 0..25 {
-                let world = generate(Some(family), seed)
-                    .unwrap_or_else(|e| panic!("{} seed {seed}: {e}", family.as_str()));
+                let world = generate(Some(family), seed);
                 let sim = Sim::new(SimParams::default(), world.clone());
                 assert!(sim.is_ok(), "{}: {:?}", world.name, sim.err());
                 assert!(!world.routes.is_empty(), "{}: nobody walks", world.name);
@@ -736,6 +737,6 @@ mod tests {
         let spec = generate_spec(Some(Family::Corridors), 3);
         let text = serde_yaml_ng::to_string(&spec).expect("yaml");
         let world = World::from_yaml(&text, Path::new("x.yaml")).expect("loads");
-        assert_eq!(world, generate(Some(Family::Corridors), 3).expect("world"));
+        assert_eq!(world, generate(Some(Family::Corridors), 3));
     }
 }

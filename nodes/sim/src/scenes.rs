@@ -44,7 +44,7 @@ fn generated(
              e.g. `{name}:7`"
         ))
     })?;
-    procgen::generate(p.family, seed)
+    Ok(procgen::generate(p.family, seed))
 }
 
 /// Where [`find`] got a scene from.
