@@ -59,6 +59,8 @@ traj_tracker:
         cone_range_m: 0.75
         cone_half_angle_rad: 0.3
         resume_delay_s: 0.5
+        approach_slack_mps: 0.1
+        approach_max_speed_mps: 0.3
         odom_timeout_s: 0.25
         trajectory_timeout_s: 2.0
         scan_timeout_s: 0.5

@@ -15,7 +15,9 @@
 //!   outputs, safe near standstill; time-indexed, moved back to the closest point when the
 //!   robot lags by more than `reanchor_lag_m` (no corner cutting to catch up).
 //! - **Safety** ([`safety`] and the watchdogs in [`tracker`]): the footprint swept along the
-//!   commanded arc over `base + v t_react + v^2 / 2a`, plus the authors' near-field cone;
+//!   commanded arc over `base + v t_react + v^2 / 2a`, plus the authors' near-field cone
+//!   (left out once stopped, when a slow approach at the speed whose zone is clear takes
+//!   over); a point already inside the footprint stops all but motions that draw away from it;
 //!   stale odometry, trajectory or obstacle points, invalid input and QP failures brake
 //!   within the deceleration limit; a reversing reference or command brakes too when the
 //!   obstacle points do not cover the zone behind ([`coverage`]). Each override is an [`Intervention`], counted in

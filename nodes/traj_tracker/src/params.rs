@@ -192,6 +192,13 @@ pub struct SafetyParams {
     pub cone_half_angle_rad: f64,
     /// After an obstacle stop, the zone must stay clear this long before moving again, s.
     pub resume_delay_s: f64,
+    /// After that delay the robot moves on at the highest speed whose zone is clear, kept
+    /// this far below the speed whose zone is clear so that the base's lag behind a falling
+    /// command does not trip a new stop, m/s.
+    pub approach_slack_mps: f64,
+    /// Speed limit while approaching; the near-field cone is off then (the swept zone along
+    /// the commanded arc still holds), m/s.
+    pub approach_max_speed_mps: f64,
     /// Odometry older than this brakes the robot, s.
     pub odom_timeout_s: f64,
     /// A trajectory received longer ago than this brakes the robot, s.
@@ -223,6 +230,8 @@ impl Default for SafetyParams {
             cone_range_m: 0.75,
             cone_half_angle_rad: 0.3,
             resume_delay_s: 0.5,
+            approach_slack_mps: 0.1,
+            approach_max_speed_mps: 0.3,
             odom_timeout_s: 0.25,
             trajectory_timeout_s: 2.0,
             scan_timeout_s: 0.5,
@@ -387,6 +396,13 @@ impl NodeParams for TrajTrackerParams {
             std::f64::consts::FRAC_PI_2,
         )?;
         check_range("safety.resume_delay_s", s.resume_delay_s, 0.0, 60.0)?;
+        check_range("safety.approach_slack_mps", s.approach_slack_mps, 0.0, 2.0)?;
+        check_range(
+            "safety.approach_max_speed_mps",
+            s.approach_max_speed_mps,
+            0.0,
+            5.0,
+        )?;
         check_range("safety.odom_timeout_s", s.odom_timeout_s, 1e-3, 10.0)?;
         check_range(
             "safety.trajectory_timeout_s",

@@ -7,7 +7,9 @@
 //! `zone_length_m = zone_base_m + v (reaction_time_s + scan_age_s) + v^2 / (2 brake_decel)`:
 //! the distance covered before the brake acts, while the obstacle points age, and while
 //! braking. A diff-drive base turning on the spot sweeps its footprint through the angle it
-//! turns in the same time instead.
+//! turns in the same time instead. A point the footprint already overlaps counts only against
+//! motions that do not draw the footprint away from it. [`clear_speed_mps`] gives the highest
+//! speed whose zone is clear, for the tracker's approach after a stop.
 
 use crate::params::SafetyParams;
 use swan_common::{DVec2, Footprint, Pose2};
@@ -17,6 +19,9 @@ use swan_common::{DVec2, Footprint, Pose2};
 const SWEEP_STEP_M: f64 = 0.05;
 /// Angular spacing of the poses of an on-the-spot turn, rad.
 const SWEEP_STEP_RAD: f64 = 0.05;
+/// How much farther from a point inside it the first sweep step must take the footprint for
+/// the motion to count as drawing away from it, m.
+const ESCAPE_MIN_M: f64 = 1e-3;
 /// Below this |speed| (m/s) a command counts as no translation.
 const STANDSTILL_MPS: f64 = 1e-3;
 /// Below this |yaw rate| (rad/s) an on-the-spot command counts as no rotation.
@@ -142,6 +147,16 @@ pub fn check(
         -DVec2::X
     };
     for &p in points {
+        // A point the footprint already overlaps (a person pressed against the bumper) stops
+        // every motion but the ones that draw away from it: backing off from what touches
+        // the front, turning the side away. Left standing, the robot could never end it.
+        if poses.len() > 1 && inflated.contains(p) {
+            let now_m = inflated.signed_distance(p);
+            let next_m = inflated.signed_distance(poses[1].inverse_transform_point(p));
+            if next_m > now_m + ESCAPE_MIN_M {
+                continue;
+            }
+        }
         if translating && params.cone_range_m > 0.0 {
             let d = p - cone_apex;
             let r = d.length();
@@ -172,6 +187,44 @@ pub fn check(
         }
     }
     best
+}
+
+/// Resolution of [`clear_speed_mps`], m/s.
+const CLEAR_SPEED_TOL_MPS: f64 = 5e-3;
+
+/// The highest speed in `[0, max_speed_mps]` (in the direction and along the curvature of
+/// `motion`) whose zone holds none of `points`: the speed the robot can still stop from
+/// before what it sees. Bisection, valid because the zone only grows with speed (a prefix of
+/// the same arc, the cone independent of it). 0 when even a crawl's zone is occupied.
+pub fn clear_speed_mps(
+    params: &SafetyParams,
+    motion: &ZoneMotion,
+    max_speed_mps: f64,
+    scan_age_s: f64,
+    points: &[DVec2],
+) -> f64 {
+    let dir = if motion.speed_mps < 0.0 { -1.0 } else { 1.0 };
+    let at = |v: f64| ZoneMotion {
+        speed_mps: dir * v,
+        ..*motion
+    };
+    let hi = max_speed_mps.abs();
+    if check(params, &at(hi), scan_age_s, points).is_none() {
+        return hi;
+    }
+    let (mut lo, mut hi) = (0.0, hi);
+    if check(params, &at(2.0 * STANDSTILL_MPS), scan_age_s, points).is_some() {
+        return 0.0;
+    }
+    while hi - lo > CLEAR_SPEED_TOL_MPS {
+        let mid = 0.5 * (lo + hi);
+        if check(params, &at(mid), scan_age_s, points).is_some() {
+            hi = mid;
+        } else {
+            lo = mid;
+        }
+    }
+    lo
 }
 
 #[cfg(test)]
@@ -267,14 +320,68 @@ mod tests {
         assert!(check(&p, &m, 0.0, &[DVec2::new(3.0, 0.0)]).is_none());
     }
 
+    #[test]
+    fn clear_speed_stops_short_of_what_it_sees() {
+        let p = params();
+        let front = p.footprint.front_m;
+        let m = forward(1.0, 0.0);
+        // Nothing in the way: the asked speed.
+        assert_eq!(clear_speed_mps(&p, &m, 1.2, 0.0, &[]), 1.2);
+        // A point 0.5 m past the bumper: the zone of the speed found ends just short of it.
+        let pt = [DVec2::new(front + 0.5, 0.0)];
+        let v = clear_speed_mps(&p, &m, 1.2, 0.0, &pt);
+        assert!(v > 0.1 && v < 1.2, "{v}");
+        assert!(check(&p, &forward(v, 0.0), 0.0, &pt).is_none());
+        assert!(check(&p, &forward(v + 0.02, 0.0), 0.0, &pt).is_some());
+        assert!((zone_length_m(&p, v, 0.0) - 0.5).abs() < 0.01);
+        // Inside the standstill zone: no speed at all.
+        let near = [DVec2::new(front + 0.2, 0.0)];
+        assert_eq!(clear_speed_mps(&p, &m, 1.2, 0.0, &near), 0.0);
+        // Reversing looks behind: the point ahead does not limit it.
+        assert_eq!(
+            clear_speed_mps(&p, &forward(-0.3, 0.0), 0.5, 0.0, &near),
+            0.5
+        );
+    }
+
+    #[test]
+    fn backing_off_from_a_point_at_the_bumper_is_allowed() {
+        let p = params();
+        let front = p.footprint.front_m;
+        let touching = [DVec2::new(front - 0.03, 0.05)];
+        // Forward into it: stop. Backward away from it: go.
+        assert!(check(&p, &forward(0.3, 0.0), 0.0, &touching).is_some());
+        assert!(check(&p, &forward(-0.3, 0.0), 0.0, &touching).is_none());
+        assert!(check(&p, &forward(-0.3, 0.8), 0.0, &touching).is_none());
+        // Sliding along a point at the side neither escapes nor is allowed.
+        let side = [DVec2::new(0.3, 0.5 * p.footprint.width_m - 0.01)];
+        assert!(check(&p, &forward(-0.3, 0.0), 0.0, &side).is_some());
+        // Something behind still stops the back-off.
+        let behind = DVec2::new(-p.footprint.rear_m - 0.1, 0.0);
+        assert!(check(&p, &forward(-0.3, 0.0), 0.0, &[touching[0], behind]).is_some());
+    }
+
     proptest! {
-        /// Any point inside the current footprint stops a moving robot, whatever the motion.
+        /// Any point inside the current footprint stops a moving robot unless the motion draws
+        /// the footprint away from it.
         #[test]
-        fn footprint_points_always_hit(x in -0.19..0.84f64, y in -0.34..0.34f64,
+        fn footprint_points_hit_unless_left_behind(x in -0.19..0.84f64, y in -0.34..0.34f64,
                                         v in 0.01..1.5f64, kappa in -1.0..1.0f64, rev in any::<bool>()) {
             let p = params();
             let v = if rev { -v } else { v };
-            prop_assert!(check(&p, &forward(v, kappa), 0.0, &[DVec2::new(x, y)]).is_some());
+            let pt = DVec2::new(x, y);
+            if check(&p, &forward(v, kappa), 0.0, &[pt]).is_none() {
+                // The first step of the sweep takes the (inflated) footprint farther from it.
+                let len = zone_length_m(&p, v, 0.0);
+                let first = len.min(std::f64::consts::PI / kappa.abs().max(1e-9))
+                    / (len / SWEEP_STEP_M).ceil();
+                let step = arc_pose(v.signum() * first, kappa);
+                let fp = Footprint {
+                    width_m: p.footprint.width_m + 2.0 * p.lateral_margin_m,
+                    ..p.footprint
+                };
+                prop_assert!(fp.signed_distance(step.inverse_transform_point(pt)) > fp.signed_distance(pt));
+            }
         }
 
         /// The zone is monotone in speed: what stops a slow robot also stops a faster one.

@@ -8,7 +8,7 @@
 use crate::coverage;
 use crate::model::{Input, NU, NX, State, X_YAW};
 use crate::mpc::{Mpc, MpcError, SolveStatus};
-use crate::params::{DriveModel, TrajTrackerParams};
+use crate::params::{DriveModel, SafetyParams, TrajTrackerParams};
 use crate::reference::{self, RefPoint};
 use crate::safety::{self, ZoneMotion};
 use swan_common::{DVec2, PolyTrajectory, Pose2, Time, wrap_angle};
@@ -250,6 +250,8 @@ pub struct TrackerDebug {
     pub reanchored: bool,
     /// Length of the obstacle zone checked this cycle, m.
     pub zone_length_m: Option<f64>,
+    /// While approaching after an obstacle stop: the speed the command was capped to, m/s.
+    pub approach_speed_mps: Option<f64>,
 }
 
 /// One cycle's result.
@@ -761,33 +763,66 @@ pub fn update(
     }
 
     // --- Obstacle zone, checked with the motion about to be commanded.
-    if let (Some((v, turn)), Some(obs)) = (desired, state.obstacles.as_ref()) {
+    if let (Some((v, turn)), Some(obs)) = (desired.as_mut(), state.obstacles.as_ref()) {
         let age = secs(now, obs.stamp);
-        // While an obstacle stop holds, the zone must be clear for the speed the plan wants,
-        // not just for the crawl the MPC asks for after standing: no stop-go creeping.
-        let held = if state.obstacle_seen.is_some() && v.abs() > 1e-3 {
-            plan_speed
-        } else {
-            0.0
-        };
-        let speed = v
-            .abs()
-            .max(state.odom.map_or(0.0, |o| o.speed_mps.abs()))
-            .max(held)
-            * v.signum();
-        let yaw_rate = yaw_rate_of(params, v, turn);
         let curvature = match params.drive {
             DriveModel::CarLike => turn.tan() / params.wheelbase_m,
-            DriveModel::DiffDrive if v.abs() > 1e-3 => turn / v,
+            DriveModel::DiffDrive if v.abs() > 1e-3 => *turn / *v,
             DriveModel::DiffDrive => 0.0,
         };
+        // After an obstacle stop and its resume delay the plan's speed comes back only as far
+        // as the zone is clear for it: the robot moves on at the speed it can stop from
+        // before what it sees (a jamb the plan passes close by, a person ahead), with no
+        // stop-go creeping, until the zone is clear for the plan's full speed.
+        // Once stopped for an obstacle, the near-field cone is left out: it would hold a robot
+        // whose arc turns away from a jamb (or a person) straight ahead for as long as that
+        // stays there; the swept zone along the commanded arc still applies, and the approach
+        // below is slow.
+        let zone_params = match state.obstacle_seen {
+            Some(_) => std::borrow::Cow::Owned(SafetyParams {
+                cone_range_m: 0.0,
+                ..s.clone()
+            }),
+            None => std::borrow::Cow::Borrowed(s),
+        };
+        if let Some(seen) = state.obstacle_seen
+            && secs(now, seen) >= s.resume_delay_s
+        {
+            let want = plan_speed.max(v.abs());
+            let shape = ZoneMotion {
+                speed_mps: if *v < 0.0 { -1.0 } else { 1.0 },
+                curvature_1pm: curvature,
+                yaw_rate_radps: 0.0,
+            };
+            let full = want + s.approach_slack_mps;
+            if want < 1e-3 || safety::clear_speed_mps(s, &shape, full, age, &obs.points_m) >= full {
+                state.obstacle_seen = None;
+            } else {
+                let clear = safety::clear_speed_mps(&zone_params, &shape, full, age, &obs.points_m);
+                let cap = (clear - s.approach_slack_mps)
+                    .max(0.0)
+                    .min(s.approach_max_speed_mps);
+                debug.approach_speed_mps = Some(cap);
+                if v.abs() > cap {
+                    let scale = cap / v.abs();
+                    *v *= scale;
+                    if params.drive == DriveModel::DiffDrive {
+                        // Same arc, slower.
+                        *turn *= scale;
+                    }
+                }
+            }
+        }
+        let (v, turn) = (*v, *turn);
+        let speed = v.abs().max(state.odom.map_or(0.0, |o| o.speed_mps.abs())) * v.signum();
+        let yaw_rate = yaw_rate_of(params, v, turn);
         let motion = ZoneMotion {
             speed_mps: speed,
             curvature_1pm: curvature,
             yaw_rate_radps: yaw_rate,
         };
         debug.zone_length_m = Some(safety::zone_length_m(s, speed, age));
-        match safety::check(s, &motion, age, &obs.points_m) {
+        match safety::check(&zone_params, &motion, age, &obs.points_m) {
             Some(hit) => {
                 state.obstacle_seen = Some(now);
                 interventions.push(Intervention::Obstacle {
@@ -804,8 +839,6 @@ pub fn update(
                         interventions.push(Intervention::ObstacleHold {
                             clear_for_s: clear_for,
                         });
-                    } else {
-                        state.obstacle_seen = None;
                     }
                 }
             }

@@ -313,14 +313,27 @@ fn obstacle_ahead_stops_the_robot_then_it_resumes_without_cutting_corners() {
         min_gap > params.safety.zone_base_m - 0.02,
         "came within {min_gap} m of the obstacle"
     );
-    // Stopped while it stood there: at most a crawl up to the near-field cone, in stop-go
-    // steps held by the resume delay.
+    // While it stood there: after the stop and the resume delay, an approach at a speed whose
+    // zone stays clear (slow this close), ending at rest short of it, with no stop-go: one
+    // stop, one hold.
     let dt = params.period_s();
-    let crawl = r.states[(4.5 / dt) as usize..(6.0 / dt) as usize]
+    let standing = (4.5 / dt) as usize..(6.0 / dt) as usize;
+    let approach = r.states[standing.clone()]
         .iter()
         .map(|s| s.speed_mps.abs())
         .fold(0.0, f64::max);
-    assert!(crawl < 0.1, "moved at {crawl} m/s towards the obstacle");
+    assert!(
+        approach < 0.3,
+        "moved at {approach} m/s towards the obstacle"
+    );
+    assert!(
+        r.outputs[standing.clone()]
+            .iter()
+            .any(|o| o.debug.approach_speed_mps.is_some()),
+        "never approached"
+    );
+    assert!(r.states[standing.end - 1].speed_mps.abs() < 0.01);
+    assert_eq!(r.counters.obstacle, 1, "stop-go: {:?}", r.counters);
     assert!(r.counters.obstacle_hold >= 1, "{:?}", r.counters);
     let stopped = r.outputs.iter().find(|o| {
         o.interventions
@@ -406,5 +419,78 @@ fn reversing_stops_for_an_obstacle_behind() {
         "stopped {gap} m from the wall"
     );
     assert!(r.final_state.speed_mps.abs() < 1e-3);
+    assert_rate_limited(&params, &r);
+}
+
+#[test]
+fn a_jamb_straight_ahead_that_the_arc_turns_away_from_is_passed_slowly() {
+    let params = TrajTrackerParams::default();
+    let s = &params.safety;
+    let kappa = -(0.9 * params.limits.max_steer_rad).tan() / params.wheelbase_m;
+    let traj = scenarios::turn(Pose2::IDENTITY, 0.6, kappa, 1.2, 0.2, 0.0).expect("trajectory");
+    // Inside the near-field cone from the start, but outside the sweep of the right turn.
+    let jamb = DVec2::new(s.footprint.front_m + 0.45, 0.1);
+    let mut min_gap = f64::INFINITY;
+    let mut near_speed = 0.0f64;
+    let r = run(
+        &params,
+        &plant_for(&params),
+        &traj,
+        RobotState::at(Pose2::IDENTITY),
+        traj.duration_s() + 6.0,
+        0.5,
+        |_, robot| {
+            let local = robot.pose.inverse_transform_point(jamb);
+            min_gap = min_gap.min(s.footprint.signed_distance(local));
+            let from_bumper = local - DVec2::new(s.footprint.front_m, 0.0);
+            let in_cone = from_bumper.length() <= s.cone_range_m
+                && DVec2::X.angle_to(from_bumper).abs() <= s.cone_half_angle_rad;
+            if in_cone {
+                near_speed = near_speed.max(robot.speed_mps.abs());
+            }
+            vec![local]
+        },
+    );
+    // Stopped by the cone first, then moved on along the arc instead of waiting.
+    assert!(r.counters.obstacle >= 1, "{:?}", r.counters);
+    assert!(
+        r.outputs
+            .iter()
+            .any(|o| o.debug.approach_speed_mps.is_some()),
+        "never approached"
+    );
+    let end = traj.eval_rel(traj.duration_s()).position_m;
+    let miss = r.final_state.pose.position().distance(end);
+    assert!(miss < 0.3, "stopped {miss} m from the end of the turn");
+    // Slowly while it was in the cone, and past it no closer than the zone's side margin.
+    assert!(
+        near_speed <= s.approach_max_speed_mps + 0.05,
+        "passed it at {near_speed} m/s"
+    );
+    assert!(min_gap > s.lateral_margin_m, "came within {min_gap} m");
+}
+
+#[test]
+fn backs_away_from_a_person_pressed_against_the_bumper() {
+    let params = reversing_params();
+    let traj = scenarios::straight(Pose2::new(0.0, 0.0, std::f64::consts::PI), 0.4, 1.5, 8.0)
+        .expect("trajectory");
+    // A leg 3 cm inside the front bumper, standing where it is.
+    let leg = DVec2::new(params.safety.footprint.front_m - 0.03, 0.1);
+    let r = run(
+        &params,
+        &plant_for(&params),
+        &traj,
+        RobotState::at(Pose2::IDENTITY),
+        traj.duration_s() + 1.0,
+        0.5,
+        |_, robot| vec![robot.pose.inverse_transform_point(leg)],
+    );
+    assert!(
+        r.final_state.pose.x_m < -2.0,
+        "did not back away: x = {}",
+        r.final_state.pose.x_m
+    );
+    assert_eq!(r.counters.obstacle, 0, "{:?}", r.counters);
     assert_rate_limited(&params, &r);
 }
