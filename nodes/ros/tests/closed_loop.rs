@@ -23,9 +23,9 @@ const CASES: &[Case] = &[
     },
 ];
 
-/// The cases CI runs: the scene-3 run is left out while it passes only most of the time (with
-/// the planner's back-out recovery 8 episodes of 10 reach the goal over DDS, up from 4; see
-/// docs/closed_loop.md), which would make CI flaky.
+/// The cases CI runs: the scene-3 run is left out while it passes only most of the time (19 of
+/// 20 episodes reach the goal over DDS in release, but seed 0 in the debug build only 5 runs of
+/// 9 with the policy, 17 of 19 without; see docs/closed_loop.md), which would make CI flaky.
 const STABLE: &[Case] = &[CASES[1]];
 
 fn main() -> ExitCode {
