@@ -249,6 +249,10 @@ def main(argv=None):
         ck = torch.load(ckpt_path, map_location=device, weights_only=False)
         policy.load_state_dict(ck["model"])
         opt.load_state_dict(ck["optimizer"])
+        # The optimiser state carries the learning rates it was saved with; the ones given now
+        # apply (fine-tuning resumes with lower ones).
+        for group, lr in zip(opt.param_groups, (args.lr, args.lr_actor)):
+            group["lr"] = lr
         episodes_done, samples, update = ck["episodes"], ck["samples"], ck["update"]
         torch.set_rng_state(ck["torch_rng"])
         np.random.set_state(ck["numpy_rng"])
