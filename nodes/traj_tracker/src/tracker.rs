@@ -770,10 +770,6 @@ pub fn update(
             DriveModel::DiffDrive if v.abs() > 1e-3 => *turn / *v,
             DriveModel::DiffDrive => 0.0,
         };
-        // After an obstacle stop and its resume delay the plan's speed comes back only as far
-        // as the zone is clear for it: the robot moves on at the speed it can stop from
-        // before what it sees (a jamb the plan passes close by, a person ahead), with no
-        // stop-go creeping, until the zone is clear for the plan's full speed.
         // Once stopped for an obstacle, the near-field cone is left out: it would hold a robot
         // whose arc turns away from a jamb (or a person) straight ahead for as long as that
         // stays there; the swept zone along the commanded arc still applies, and the approach
@@ -785,9 +781,14 @@ pub fn update(
             }),
             None => std::borrow::Cow::Borrowed(s),
         };
-        if let Some(seen) = state.obstacle_seen
-            && secs(now, seen) >= s.resume_delay_s
-        {
+        // After the stop's resume delay the plan's speed comes back only as far as the zone is
+        // clear for it: the robot moves on at a speed it can stop from before what it sees (a
+        // jamb the plan passes close by, a person ahead), with no stop-go creeping, until the
+        // whole zone is clear for the plan's full speed.
+        let resumed = state
+            .obstacle_seen
+            .is_some_and(|seen| secs(now, seen) >= s.resume_delay_s);
+        if resumed {
             let want = plan_speed.max(v.abs());
             let shape = ZoneMotion {
                 speed_mps: if *v < 0.0 { -1.0 } else { 1.0 },
@@ -795,10 +796,11 @@ pub fn update(
                 yaw_rate_radps: 0.0,
             };
             let full = want + s.approach_slack_mps;
-            if want < 1e-3 || safety::clear_speed_mps(s, &shape, full, age, &obs.points_m) >= full {
+            let points = &obs.points_m;
+            if want < 1e-3 || safety::clear_speed_mps(s, &shape, full, age, points) >= full {
                 state.obstacle_seen = None;
             } else {
-                let clear = safety::clear_speed_mps(&zone_params, &shape, full, age, &obs.points_m);
+                let clear = safety::clear_speed_mps(&zone_params, &shape, full, age, points);
                 let cap = (clear - s.approach_slack_mps)
                     .max(0.0)
                     .min(s.approach_max_speed_mps);
