@@ -1,4 +1,5 @@
-//! One MPC solve (goal: median under 1 ms on one core), and one whole tracker cycle.
+//! One MPC solve (goal: median under 1 ms on one core), one whole tracker cycle, and what an
+//! approach after an obstacle stop adds to a cycle (the bisection for the clear speed).
 //! Each is timed twice: wall clock, and this thread's on-CPU time (`*_cpu_time`), which on a
 //! machine shared with other jobs leaves out the time spent descheduled.
 //!
@@ -9,6 +10,7 @@ use criterion::{Criterion, criterion_group, criterion_main};
 use std::hint::black_box;
 use swan_common::{DVec2, PolyTrajectory, Pose2, Time};
 use swan_traj_tracker::model::{Input, NX, State};
+use swan_traj_tracker::safety::{self, ZoneMotion};
 use swan_traj_tracker::tracker::{ObstaclePoints, Odometry, TrackerInput, TrackerState, update};
 use swan_traj_tracker::{Mpc, RefPoint, TrajTrackerParams, reference, scenarios};
 
@@ -93,6 +95,33 @@ fn bench(c: &mut Criterion) {
             DVec2::new(3.0 * a.cos(), 3.0 * a.sin())
         })
         .collect();
+    // The approach's bisection over the same points plus a jamb edge 0.5 m past the bumper,
+    // on a gentle arc: the zone is checked about ten times.
+    let mut with_jamb = points.clone();
+    let front = params.safety.footprint.front_m;
+    with_jamb.extend((0..20).map(|i| DVec2::new(front + 0.5, -0.5 + 0.05 * i as f64)));
+    let arc = ZoneMotion {
+        speed_mps: 1.0,
+        curvature_1pm: 0.3,
+        yaw_rate_radps: 0.0,
+    };
+    // As the tracker approaches: without the near-field cone.
+    let approach = swan_traj_tracker::params::SafetyParams {
+        cone_range_m: 0.0,
+        ..params.safety.clone()
+    };
+    let probe = safety::clear_speed_mps(&approach, &arc, 1.1, 0.05, &with_jamb);
+    assert!(probe > 0.0 && probe < 1.1, "the jamb must limit the speed");
+    wall_and_cpu(c, "approach_clear_speed_740_points", || {
+        black_box(safety::clear_speed_mps(
+            &approach,
+            &arc,
+            1.1,
+            0.05,
+            black_box(&with_jamb),
+        ));
+    });
+
     let mut state = TrackerState::new();
     let mut t = 3.0;
     let mut cycle: u64 = 0;
