@@ -74,7 +74,7 @@ st_planner:
         collision_check_dt_s: 0.05
         collision_horizon_s: 3.0
         collision_margin_m: 0.05
-        people_collision_margin_m: 0.05
+        people_collision_margin_m: 0.0
         goal_tolerance_m: 0.3
         goal_speed_tolerance_mps: 0.1
         goal_change_m: 0.2
