@@ -106,10 +106,7 @@ fn bench(c: &mut Criterion) {
         yaw_rate_radps: 0.0,
     };
     // As the tracker approaches: without the near-field cone.
-    let approach = swan_traj_tracker::params::SafetyParams {
-        cone_range_m: 0.0,
-        ..params.safety.clone()
-    };
+    let approach = params.safety.approach_zone();
     let probe = safety::clear_speed_mps(&approach, &arc, 1.1, 0.05, &with_jamb);
     assert!(probe > 0.0 && probe < 1.1, "the jamb must limit the speed");
     wall_and_cpu(c, "approach_clear_speed_740_points", || {

@@ -215,6 +215,17 @@ pub struct SafetyParams {
     pub odom_max_position_m: f64,
 }
 
+impl SafetyParams {
+    /// The zone checked once the robot has stopped for an obstacle: the same, without the
+    /// near-field cone (see the tracker's approach after a stop).
+    pub fn approach_zone(&self) -> SafetyParams {
+        SafetyParams {
+            cone_range_m: 0.0,
+            ..self.clone()
+        }
+    }
+}
+
 impl Default for SafetyParams {
     fn default() -> Self {
         Self {

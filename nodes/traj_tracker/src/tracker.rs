@@ -8,7 +8,7 @@
 use crate::coverage;
 use crate::model::{Input, NU, NX, State, X_YAW};
 use crate::mpc::{Mpc, MpcError, SolveStatus};
-use crate::params::{DriveModel, SafetyParams, TrajTrackerParams};
+use crate::params::{DriveModel, TrajTrackerParams};
 use crate::reference::{self, RefPoint};
 use crate::safety::{self, ZoneMotion};
 use swan_common::{DVec2, PolyTrajectory, Pose2, Time, wrap_angle};
@@ -775,10 +775,7 @@ pub fn update(
         // stays there; the swept zone along the commanded arc still applies, and the approach
         // below is slow.
         let zone_params = match state.obstacle_seen {
-            Some(_) => std::borrow::Cow::Owned(SafetyParams {
-                cone_range_m: 0.0,
-                ..s.clone()
-            }),
+            Some(_) => std::borrow::Cow::Owned(s.approach_zone()),
             None => std::borrow::Cow::Borrowed(s),
         };
         // After the stop's resume delay the plan's speed comes back only as far as the zone is
