@@ -46,6 +46,12 @@ pub fn bin(name: &str) -> PathBuf {
 // Outer harness
 
 pub fn harness(cases: &'static [Case]) -> ExitCode {
+    harness_limited(cases, CASE_LIMIT)
+}
+
+/// [`harness`] with another hard limit per case than [`CASE_LIMIT`] (cases that run several
+/// simulated episodes).
+pub fn harness_limited(cases: &'static [Case], limit: Duration) -> ExitCode {
     if let Ok(name) = std::env::var("SWAN_DDS_CASE") {
         return run_inner(cases, &name);
     }
@@ -84,7 +90,7 @@ pub fn harness(cases: &'static [Case]) -> ExitCode {
         {
             Err(problem.clone())
         } else {
-            run_outer(c.name)
+            run_outer(c.name, limit)
         };
         match outcome {
             Ok(()) => println!("test {} ... ok", c.name),
@@ -143,7 +149,7 @@ pub fn python_problem() -> Option<String> {
     })
 }
 
-pub fn run_outer(name: &str) -> CaseResult {
+pub fn run_outer(name: &str, limit: Duration) -> CaseResult {
     let exe = std::env::current_exe().map_err(|e| format!("cannot find the test binary: {e}"))?;
     let script = repo_root().join("tools/netns-run.sh");
     let mut child = Command::new(&script)
@@ -160,7 +166,7 @@ pub fn run_outer(name: &str) -> CaseResult {
         .map_err(|e| format!("cannot run {}: {e}", script.display()))?;
     let out = drain(child.stdout.take());
     let err = drain(child.stderr.take());
-    let status = wait_until(&mut child, Instant::now() + CASE_LIMIT);
+    let status = wait_until(&mut child, Instant::now() + limit);
     let (out, err) = (collect(out), collect(err));
     match status {
         Some(s) if s.success() => Ok(()),
@@ -173,7 +179,7 @@ pub fn run_outer(name: &str) -> CaseResult {
             }
         )),
         None => Err(format!(
-            "no result within {CASE_LIMIT:?}: killed\n--- stdout\n{out}\n--- stderr\n{err}"
+            "no result within {limit:?}: killed\n--- stdout\n{out}\n--- stderr\n{err}"
         )),
     }
 }
