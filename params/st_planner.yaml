@@ -8,6 +8,7 @@ st_planner:
     rate_hz: 10.0
     odom_frame: odom
     weights_timeout_s: 2.0  # then planner.default_weights until weights arrive again
+    renew_after_rediscovery: true  # the weights subscription is made anew when the policy's writer is found again after the DDS lease ran out
     odom_timeout_s: 0.5
     costmap_timeout_s: 1.0
     people_timeout_s: 0.5

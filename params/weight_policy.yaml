@@ -17,4 +17,5 @@ weight_policy:
       w_dynamic: 1.0
     fallback_without_model: false  # true: no usable model at start -> fallback weights instead of exit 1
     log_interval_s: 5.0  # s (wall) between two warnings of one kind
+    renew_after_rediscovery: true  # the weights writer is made anew when the planner is found again after the DDS lease ran out
     use_sim_time: false

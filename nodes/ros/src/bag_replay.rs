@@ -540,7 +540,7 @@ impl Plan<'_> {
                 source,
                 stamp,
             } => {
-                if let Ok(w) = self.weights.on_message(t, Ok((weights, source, stamp))) {
+                if let Ok(Some(w)) = self.weights.on_message(t, Ok((weights, source, stamp))) {
                     self.pending_weights = Some(w);
                 }
                 return Ok(());

@@ -41,6 +41,7 @@ pub mod known_types;
 pub mod logger;
 pub mod node;
 pub mod qos;
+pub mod rematch;
 pub mod shutdown;
 pub mod synthetic;
 pub mod tf;

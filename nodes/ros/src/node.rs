@@ -368,20 +368,58 @@ impl Node {
     fn follow_clock(&self, feed: SimTimeFeed) -> Result<tokio::task::JoinHandle<()>, RosError> {
         use swan_msgs::rosgraph_msgs::Clock as ClockMsg;
         // As rclcpp's ClockQoS: best effort matches every clock publisher; only the newest matters.
-        let sub = self.subscription::<ClockMsg>("/clock", Qos::sensor_data().with_depth(1))?;
+        let qos = Qos::sensor_data().with_depth(1);
+        let (resolved, topic) = self.topic::<ClockMsg>("subscription", "/clock", qos)?;
+        let shared = Arc::clone(&self.shared);
+        let make = move || -> Result<Subscription<ClockMsg>, String> {
+            let inner = shared
+                .ros()
+                .create_subscription::<ClockMsg>(&topic, None)
+                .map_err(|e| e.to_string())?;
+            Ok(Subscription {
+                inner,
+                endpoint: Endpoint::new::<ClockMsg>(resolved.clone(), qos, &shared),
+            })
+        };
+        let mut sub = make().map_err(|message| RosError::Create {
+            what: "subscription",
+            topic: "/clock".into(),
+            type_name: ClockMsg::type_name(),
+            message,
+        })?;
         Ok(tokio::spawn(async move {
+            // Simulated time stops with the link to the simulator, so this watch runs on wall
+            // time (crate::rematch: a clock lost for longer than the DDS lease).
+            let mut rematch = crate::rematch::Rematch::new(true);
+            let mut check = tokio::time::interval(Duration::from_secs(1));
             loop {
-                match sub.recv().await {
-                    Ok(r) => {
-                        let t = crate::convert::time_from_msg(&r.msg.clock);
-                        if feed.set(t) {
-                            log::info!("/clock jumped back to {:.3} s", t.as_secs_f64());
+                tokio::select! {
+                    r = sub.recv() => match r {
+                        Ok(r) => {
+                            let t = crate::convert::time_from_msg(&r.msg.clock);
+                            if feed.set(t) {
+                                log::info!("/clock jumped back to {:.3} s", t.as_secs_f64());
+                            }
                         }
-                    }
-                    Err(e) => {
-                        log::warn!("{e}");
-                        // A reader that keeps failing must not turn this task into a busy loop.
-                        tokio::time::sleep(Duration::from_millis(10)).await;
+                        Err(e) => {
+                            log::warn!("{e}");
+                            // A reader that keeps failing must not turn this task into a busy loop.
+                            tokio::time::sleep(Duration::from_millis(10)).await;
+                        }
+                    },
+                    _ = check.tick() => {
+                        if rematch.due(sub.publisher_count()) {
+                            match make() {
+                                Ok(fresh) => {
+                                    log::info!(
+                                        "/clock's publisher is back after DDS had lost it: \
+                                         subscribed anew, so that it is matched again"
+                                    );
+                                    sub = fresh;
+                                }
+                                Err(e) => log::warn!("could not renew the /clock subscription: {e}"),
+                            }
+                        }
                     }
                 }
             }

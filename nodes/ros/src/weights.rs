@@ -29,6 +29,12 @@ pub struct WeightsTracker {
     defaults: PlannerWeights,
     mode: WeightsMode,
     rejected: u64,
+    /// Stamp of the last weights used.
+    last_stamp: Option<Time>,
+    /// After resubscribing: messages stamped at or before this are replays (a new reader is
+    /// handed what its participant already holds of the topic) and are not the policy
+    /// speaking again.
+    replay_floor: Option<Time>,
 }
 
 impl WeightsTracker {
@@ -38,17 +44,29 @@ impl WeightsTracker {
             defaults,
             mode: WeightsMode::Defaults,
             rejected: 0,
+            last_stamp: None,
+            replay_floor: None,
         }
     }
 
-    /// A weights message arrived at `now`: the weights to hand the core, if valid. Invalid
-    /// weights are counted and do not count as the policy speaking.
+    /// A weights message arrived at `now`: the weights to hand the core, if valid (`None`: a
+    /// replay of weights already used, see [`WeightsTracker::resubscribed`]). Invalid weights
+    /// are counted and do not count as the policy speaking.
     pub fn on_message(
         &mut self,
         now: Time,
         msg: Result<(PlannerWeights, WeightSource, Time), ConvertError>,
-    ) -> Result<PlannerWeights, ConvertError> {
-        let (w, source, _stamp) = msg.inspect_err(|_| self.rejected += 1)?;
+    ) -> Result<Option<PlannerWeights>, ConvertError> {
+        let (w, source, stamp) = msg.inspect_err(|_| self.rejected += 1)?;
+        if let Some(floor) = self.replay_floor
+            && stamp <= floor
+        {
+            log::debug!(
+                "weights stamped {:.3} s again (a replay to the new subscription): ignored",
+                stamp.as_secs_f64()
+            );
+            return Ok(None);
+        }
         match self.mode {
             WeightsMode::Defaults => log::info!(
                 "weights received (source {source:?}): using them instead of default_weights"
@@ -62,7 +80,25 @@ impl WeightsTracker {
             source,
             last_rx: now,
         };
-        Ok(w)
+        self.replay_floor = None;
+        self.last_stamp = Some(stamp);
+        Ok(Some(w))
+    }
+
+    /// ROS time jumped back (a bag looped, the simulation restarted): stamps start over, so
+    /// none is a replay.
+    pub fn time_jumped(&mut self) {
+        self.replay_floor = None;
+        self.last_stamp = None;
+    }
+
+    /// The node made its weights subscription anew ([`crate::rematch`]): the new reader is
+    /// handed the samples of the topic its participant still holds, so until newer weights
+    /// arrive, weights stamped at or before the last ones used are replays
+    /// ([`WeightsTracker::on_message`]; an unstamped publisher, stamp 0, cannot be told apart
+    /// and is taken as it comes).
+    pub fn resubscribed(&mut self) {
+        self.replay_floor = self.last_stamp.filter(|t| *t > Time::ZERO);
     }
 
     /// When the current weights go stale (ROS time), if received ones are in use.
@@ -146,7 +182,7 @@ mod tests {
         assert!(w.describe(t(0.0)).contains("none_received"));
         let pw = PlannerWeights::uniform(0.5);
         let ok = |w: PlannerWeights| Ok((w, WeightSource::Policy, t(0.0)));
-        assert_eq!(w.on_message(t(1.0), ok(pw)).expect("test input"), pw);
+        assert_eq!(w.on_message(t(1.0), ok(pw)).expect("test input"), Some(pw));
         assert_eq!(w.deadline(), Some(t(3.0)));
         assert_eq!(w.check_timeout(t(2.9)), None);
         assert_eq!(w.check_timeout(t(3.0)), Some(d));
@@ -162,5 +198,49 @@ mod tests {
             Some(t(8.0)),
             "a rejected message does not refresh"
         );
+    }
+
+    #[test]
+    fn after_resubscribing_the_last_weights_again_are_a_replay() {
+        let d = PlannerWeights::uniform(1.0);
+        let mut w = WeightsTracker::new(2.0, d);
+        let pw = PlannerWeights::uniform(0.5);
+        let at = |stamp: f64| Ok((pw, WeightSource::Policy, t(stamp)));
+        assert_eq!(w.on_message(t(1.0), at(1.0)), Ok(Some(pw)));
+        assert_eq!(w.on_message(t(2.0), at(2.0)), Ok(Some(pw)));
+        assert_eq!(w.check_timeout(t(4.0)), Some(d));
+        w.resubscribed();
+        assert_eq!(
+            w.on_message(t(12.1), at(2.0)),
+            Ok(None),
+            "the cached sample"
+        );
+        assert_eq!(w.on_message(t(12.2), at(1.0)), Ok(None));
+        assert!(!w.using_received(), "still the fallback");
+        assert_eq!(w.rejected(), 0, "a replay is not invalid weights");
+        assert_eq!(
+            w.on_message(t(30.0), at(29.0)),
+            Ok(Some(pw)),
+            "the policy back"
+        );
+        assert!(w.using_received());
+        assert_eq!(
+            w.on_message(t(30.5), at(1.0)),
+            Ok(Some(pw)),
+            "no floor once back"
+        );
+        let mut unstamped = WeightsTracker::new(2.0, d);
+        assert_eq!(unstamped.on_message(t(1.0), at(0.0)), Ok(Some(pw)));
+        unstamped.resubscribed();
+        assert_eq!(
+            unstamped.on_message(t(9.0), at(0.0)),
+            Ok(Some(pw)),
+            "stamp 0: taken"
+        );
+        // A restarted simulation: stamps start over and are not replays.
+        assert_eq!(w.check_timeout(t(40.0)), Some(d));
+        w.resubscribed();
+        w.time_jumped();
+        assert_eq!(w.on_message(t(0.5), at(0.5)), Ok(Some(pw)));
     }
 }

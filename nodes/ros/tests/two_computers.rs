@@ -93,6 +93,10 @@ robot:
 /// period = 50 s, checked every 2 s), so the NUC's participants forget the Orin and must
 /// discover it anew (SPDP announcements every 10 s) once the link is back.
 const LEASE_WAIT: Duration = Duration::from_secs(60);
+/// Hard limit per case: the long cut alone is a minute.
+const TC_LIMIT: Duration = Duration::from_secs(150);
+/// Two of rustdds's participant lease checks (every 2 s).
+const LEASE_CHECKS: Duration = Duration::from_secs(5);
 
 fn main() -> ExitCode {
     if std::env::var("SWAN_TWO_COMPUTERS_ROLE").as_deref() == Ok("nuc") {
@@ -104,20 +108,8 @@ fn main() -> ExitCode {
             }
         };
     }
-    if std::env::var_os("SWAN_RUN_KNOWN_FAILING").is_some() {
-        harness(CASES)
-    } else {
-        println!(
-            "note: {} left out as known to fail intermittently (the Orin not rediscovered within \
-             30 s of the link's return, 1 run of 2); SWAN_RUN_KNOWN_FAILING=1 runs it",
-            CASES[1].name
-        );
-        harness(STABLE)
-    }
+    harness_limited(CASES, TC_LIMIT)
 }
-
-/// The cases CI runs: the long cut is left out while rediscovery after it is unreliable.
-const STABLE: &[Case] = &[CASES[0]];
 
 // ---------------------------------------------------------------------------------------------
 // The two hosts (in the harness's namespace)
@@ -185,7 +177,7 @@ fn two_computers(cut: &str) -> CaseResult {
             &exe.to_string_lossy(),
         ],
     )?;
-    let status = side.wait(CASE_LIMIT - Duration::from_secs(5))?;
+    let status = side.wait(TC_LIMIT - Duration::from_secs(5))?;
     expect_success(&mut side, status)?;
     let measured: Vec<&String> = side
         .out_seen
@@ -326,8 +318,13 @@ impl Subs {
         while !done(seen) {
             if Instant::now() > deadline {
                 return Err(format!(
-                    "{what}: not within {limit:?} (sim time {:.2} s)",
-                    seen.sim_time_s
+                    "{what}: not within {limit:?} (sim time {:.2} s; the Orin's weights writer listed \
+                     {} time(s) in discovery here, its last weights arrived at {} s)",
+                    seen.sim_time_s,
+                    self.weights.publisher_count(),
+                    seen.weights_rx_s
+                        .last()
+                        .map_or("-".to_string(), |t| format!("{t:.2}")),
                 ));
             }
             self.pump(seen, orins).await;
@@ -553,6 +550,18 @@ async fn observe(orin: &str, long: bool, scene: &Path, procs: &mut Vec<Proc>) ->
             LEASE_WAIT,
             "DDS forgetting the Orin (lease)",
             |_| subs.weights.publisher_count() == 0,
+        )
+        .await?;
+        // This observer's lease ran out first; the planner's participant, checking on its own
+        // 2 s period, may still hold the Orin for a moment, and a link back in that moment
+        // tests no rediscovery at all.
+        let forgotten = Instant::now();
+        subs.until(
+            &mut seen,
+            &orins,
+            WAIT,
+            "every NUC participant's lease check",
+            |_| forgotten.elapsed() >= LEASE_CHECKS,
         )
         .await?;
     } else if subs.weights.publisher_count() == 0 {

@@ -28,6 +28,7 @@ use swan_msgs::swan_msgs::{
     PlannerStatus as StatusMsg, PlannerWeights as WeightsMsg, PolyTrajectory as TrajectoryMsg,
 };
 use swan_ros::convert;
+use swan_ros::rematch::Rematch;
 use swan_ros::weights::WeightsTracker;
 use swan_ros::{Qos, RecvError, Subscription, TfListener};
 use swan_st_planner::planner::{
@@ -48,6 +49,10 @@ struct StPlannerNodeParams {
     /// Without valid weights for this long (ROS time) the planner falls back to
     /// `planner.default_weights` until weights arrive again, s.
     weights_timeout_s: f64,
+    /// When the policy's weights writer is discovered again after DDS had forgotten it (a
+    /// link lost for longer than the 50 s lease), make the weights subscription anew, which
+    /// rustdds otherwise does not match to it again (docs/performance.md, "Two computers").
+    renew_after_rediscovery: bool,
     /// Odometry older than this (ROS time since it arrived) is stale: the robot is stopped, s.
     odom_timeout_s: f64,
     /// A costmap older than this is stale: the robot brakes, s.
@@ -79,6 +84,7 @@ impl Default for StPlannerNodeParams {
             rate_hz: 10.0,
             odom_frame: "odom".into(),
             weights_timeout_s: 2.0,
+            renew_after_rediscovery: true,
             odom_timeout_s: 0.5,
             costmap_timeout_s: 1.0,
             people_timeout_s: 0.5,
@@ -586,7 +592,8 @@ impl NodeState {
 
     fn on_weights(&mut self, now: Time, m: &WeightsMsg) {
         match self.weights.on_message(now, convert::weights_from_msg(m)) {
-            Ok(w) => self.pending_weights = Some(w),
+            Ok(Some(w)) => self.pending_weights = Some(w),
+            Ok(None) => {}
             Err(e) => {
                 self.counters.bump("weights");
                 self.throttle
@@ -604,6 +611,7 @@ impl NodeState {
         self.costmap = None;
         self.people = None;
         self.needs_reset = true;
+        self.weights.time_jumped();
         let _ = self.weights.check_timeout(now);
         if let Some(Target::Path(f)) = &mut self.target {
             f.progress_m = None;
@@ -939,7 +947,9 @@ fn main() -> anyhow::Result<()> {
         let people = node.subscription::<People>("people", Qos::reliable())?;
         // Best effort reads both best-effort and reliable odometry writers.
         let odom = node.subscription::<Odometry>("odom", Qos::sensor_data().with_depth(10))?;
-        let weights = node.subscription::<WeightsMsg>("st_planner/weights", Qos::reliable())?;
+        let weights_topic = "st_planner/weights";
+        let mut weights = node.subscription::<WeightsMsg>(weights_topic, Qos::reliable())?;
+        let mut rematch = Rematch::new(p.renew_after_rediscovery);
         // Goals and paths come latched (the simulator, a route planner) or volatile (rviz):
         // a latched reader gets the former's last sample, a volatile one the latter.
         let goals = [
@@ -1038,6 +1048,19 @@ fn main() -> anyhow::Result<()> {
             }
             if let Some(s) = out.status {
                 status_pub.publish(s).await?;
+            }
+            if rematch.due(weights.publisher_count()) {
+                match node.subscription::<WeightsMsg>(weights_topic, Qos::reliable()) {
+                    Ok(fresh) => {
+                        log::info!(
+                            "the weights' writer is back after DDS had lost it: subscribed to \
+                             /{weights_topic} anew, so that it is matched again"
+                        );
+                        weights = fresh;
+                        st.weights.resubscribed();
+                    }
+                    Err(e) => log::warn!("could not renew the weights subscription: {e}"),
+                }
             }
         }
         Ok(())

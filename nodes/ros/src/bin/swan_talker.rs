@@ -17,6 +17,7 @@ use swan_common::params::{NodeParams, Violation, check_positive, check_range, ch
 use swan_common::{PlannerWeights, WeightSource};
 use swan_msgs::sensor_msgs::LaserScan;
 use swan_msgs::swan_msgs::PlannerWeights as WeightsMsg;
+use swan_ros::rematch::Rematch;
 use swan_ros::synthetic::RoomLidar;
 use swan_ros::{Publisher, Qos, convert};
 
@@ -50,6 +51,9 @@ struct TalkerParams {
     /// Messages to publish before going quiet (the node stays up, e.g. for latched late
     /// joiners); 0 publishes until shut down.
     max_count: i64,
+    /// Make the writer anew when its subscribers are discovered again after DDS had
+    /// forgotten them, as the `weight_policy` node does (`swan_ros::rematch`).
+    renew_after_rediscovery: bool,
     /// The weights published with `message: weights`.
     weights: WeightsParams,
 }
@@ -128,6 +132,7 @@ impl Default for TalkerParams {
             person_speed_mps: 0.8,
             qos: "sensor_data".into(),
             max_count: 0,
+            renew_after_rediscovery: true,
             message: "scan".into(),
             weights: WeightsParams::default(),
         }
@@ -199,7 +204,7 @@ fn main() -> anyhow::Result<()> {
         })
     };
     ctx.run(|node| async move {
-        let sender = match output {
+        let mut sender = match output {
             Output::Scan(lidar) => Sender::Scan(lidar, node.publisher(&p.topic, qos)?),
             Output::Weights(w, source) => {
                 Sender::Weights(w, source, node.publisher(&p.topic, qos)?)
@@ -223,10 +228,36 @@ fn main() -> anyhow::Result<()> {
             p.qos,
         );
         let mut count: i64 = 0;
+        let mut rematch = Rematch::new(p.renew_after_rediscovery);
+        let mut rematch_check = tokio::time::interval(std::time::Duration::from_secs(1));
         loop {
             let tick = tokio::select! {
                 _ = shutdown.wait() => break,
                 tick = rate.tick() => tick,
+                // Wall time: with simulated time the clock stops with the link to the simulator.
+                _ = rematch_check.tick() => {
+                    let matched = match &sender {
+                        Sender::Scan(_, publisher) => publisher.subscription_count(),
+                        Sender::Weights(_, _, publisher) => publisher.subscription_count(),
+                    };
+                    if rematch.due(matched) {
+                        let renewed = match &mut sender {
+                            Sender::Scan(_, publisher) => {
+                                node.publisher(&p.topic, qos).map(|fresh| *publisher = fresh)
+                            }
+                            Sender::Weights(_, _, publisher) => {
+                                node.publisher(&p.topic, qos).map(|fresh| *publisher = fresh)
+                            }
+                        };
+                        match renewed {
+                            Ok(()) => log::info!(
+                                "subscribers back after DDS had lost them: publishing anew"
+                            ),
+                            Err(e) => log::warn!("could not renew the writer: {e}"),
+                        }
+                    }
+                    continue;
+                }
             };
             if tick.jumped_back {
                 log::info!("time jumped back to {:.3} s", tick.now.as_secs_f64());

@@ -24,6 +24,7 @@ use swan_common::{PlannerWeights, Time, WeightSource};
 use swan_msgs::nav_msgs::{OccupancyGrid, Odometry};
 use swan_msgs::swan_msgs::PlannerWeights as WeightsMsg;
 use swan_ros::convert;
+use swan_ros::rematch::Rematch;
 use swan_ros::{Qos, RecvError, Subscription};
 use swan_weight_policy::{
     MapPairer, OdomInput, Policy, PolicyError, PolicyInput, PolicyOptions, build_input,
@@ -54,6 +55,10 @@ struct WeightPolicyParams {
     fallback_without_model: bool,
     /// Least time between two warnings of one kind (wall time), s.
     log_interval_s: f64,
+    /// When the planner's weights reader is discovered again after DDS had forgotten it (a
+    /// link lost for longer than the 50 s lease), make the weights writer anew, which rustdds
+    /// otherwise does not match to it again (docs/performance.md, "Two computers").
+    renew_after_rediscovery: bool,
 }
 
 impl Default for WeightPolicyParams {
@@ -68,6 +73,7 @@ impl Default for WeightPolicyParams {
             fallback_weights: PlannerWeights::default(),
             fallback_without_model: false,
             log_interval_s: 5.0,
+            renew_after_rediscovery: true,
         }
     }
 }
@@ -401,7 +407,10 @@ fn main() -> anyhow::Result<()> {
         )?;
         // Best effort reads both best-effort and reliable odometry writers.
         let odom = node.subscription::<Odometry>("odom", Qos::sensor_data().with_depth(10))?;
-        let weights_pub = node.publisher::<WeightsMsg>("st_planner/weights", Qos::reliable())?;
+        let weights_topic = "st_planner/weights";
+        let mut weights_pub = node.publisher::<WeightsMsg>(weights_topic, Qos::reliable())?;
+        let mut rematch = Rematch::new(p.renew_after_rediscovery);
+        let mut rematch_check = tokio::time::interval(Duration::from_secs(1));
         let mut rate = node.clock().rate(1.0 / p.period_s)?;
         let shutdown = node.shutdown().clone();
         let mut st = NodeState::new(p);
@@ -416,6 +425,21 @@ fn main() -> anyhow::Result<()> {
                     Ok(r) => st.on_map(true, &r.msg),
                     Err(e) => undecodable(&mut st, "/weight_policy/people_map", &e),
                 },
+                // Wall time: with simulated time the clock stops with the link to the simulator.
+                _ = rematch_check.tick() => {
+                    if rematch.due(weights_pub.subscription_count()) {
+                        match node.publisher::<WeightsMsg>(weights_topic, Qos::reliable()) {
+                            Ok(fresh) => {
+                                log::info!(
+                                    "the planner is back after DDS had lost it: publishing \
+                                     /{weights_topic} anew, so that it is matched again"
+                                );
+                                weights_pub = fresh;
+                            }
+                            Err(e) => log::warn!("could not renew the weights writer: {e}"),
+                        }
+                    }
+                }
                 tick = rate.tick() => {
                     if tick.jumped_back {
                         st.on_time_jump();

@@ -1,0 +1,66 @@
+//! When to make a DDS endpoint anew: when its peers come back after DDS had forgotten them.
+//!
+//! After a link loss longer than the DDS participant lease (rustdds: 50 s) both sides forget
+//! each other's participants. On rediscovery rustdds puts the remote endpoints it knew back
+//! into its discovery database, but does not match them to the local endpoints again, and the
+//! SEDP samples that would re-announce them can be taken as already seen (measured in
+//! `nodes/ros/tests/two_computers.rs`: the Orin's weights writer never sent to the NUC's
+//! readers again, while both databases listed the other side's endpoint). A local endpoint
+//! created afresh is matched against everything in the database, so an endpoint whose peers
+//! all disappeared from the database and came back is made anew at that moment.
+
+/// Watches how many peers the discovery database lists for one endpoint.
+#[derive(Debug, Clone)]
+pub struct Rematch {
+    enabled: bool,
+    had_peers: bool,
+    lost: bool,
+}
+
+impl Rematch {
+    pub fn new(enabled: bool) -> Self {
+        Self {
+            enabled,
+            had_peers: false,
+            lost: false,
+        }
+    }
+
+    /// Whether to make the endpoint anew now, given how many peers the database lists for it:
+    /// true once when peers are listed again after all of them had gone (never for the first
+    /// peers: ordinary discovery matches those).
+    pub fn due(&mut self, listed: usize) -> bool {
+        if !self.enabled {
+            return false;
+        }
+        if listed == 0 {
+            self.lost |= self.had_peers;
+            return false;
+        }
+        self.had_peers = true;
+        std::mem::take(&mut self.lost)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn renews_once_when_lost_peers_come_back() {
+        let mut r = Rematch::new(true);
+        assert!(!r.due(0), "nothing yet");
+        assert!(!r.due(1), "first peers: ordinary discovery");
+        assert!(!r.due(2));
+        assert!(!r.due(0), "all gone (the lease ran out)");
+        assert!(!r.due(0));
+        assert!(r.due(1), "back: renew");
+        assert!(!r.due(1), "once");
+        assert!(!r.due(0));
+        assert!(r.due(3), "every return");
+        let mut off = Rematch::new(false);
+        assert!(!off.due(1));
+        assert!(!off.due(0));
+        assert!(!off.due(1), "disabled");
+    }
+}
