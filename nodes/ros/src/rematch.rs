@@ -42,6 +42,31 @@ impl Rematch {
     }
 }
 
+/// Makes `endpoint` anew with `make` when `watch` says so for `listed` peers, logging what
+/// happened (`what` names the endpoint, e.g. "the /odom subscription").
+pub fn renew<T, E: std::fmt::Display>(
+    watch: &mut Rematch,
+    listed: usize,
+    what: &str,
+    endpoint: &mut T,
+    make: impl FnOnce() -> Result<T, E>,
+) -> bool {
+    if !watch.due(listed) {
+        return false;
+    }
+    match make() {
+        Ok(fresh) => {
+            log::info!("{what}: its peers are back after DDS had lost them: made anew");
+            *endpoint = fresh;
+            true
+        }
+        Err(e) => {
+            log::warn!("{what}: could not make it anew after DDS rediscovery: {e}");
+            false
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -62,5 +87,21 @@ mod tests {
         assert!(!off.due(1));
         assert!(!off.due(0));
         assert!(!off.due(1), "disabled");
+    }
+
+    #[test]
+    fn renew_replaces_the_endpoint_only_when_due_and_made() {
+        let mut watch = Rematch::new(true);
+        let mut endpoint = 1;
+        let ok = || Ok::<_, String>(2);
+        assert!(!renew(&mut watch, 1, "e", &mut endpoint, ok));
+        assert!(!renew(&mut watch, 0, "e", &mut endpoint, ok));
+        assert!(!renew(&mut watch, 1, "e", &mut endpoint, || Err(
+            "no".to_string()
+        )));
+        assert_eq!(endpoint, 1, "a failed make keeps the old endpoint");
+        assert!(!renew(&mut watch, 0, "e", &mut endpoint, ok));
+        assert!(renew(&mut watch, 1, "e", &mut endpoint, ok));
+        assert_eq!(endpoint, 2);
     }
 }

@@ -28,7 +28,7 @@ use swan_msgs::swan_msgs::{
     PlannerStatus as StatusMsg, PlannerWeights as WeightsMsg, PolyTrajectory as TrajectoryMsg,
 };
 use swan_ros::convert;
-use swan_ros::rematch::Rematch;
+use swan_ros::rematch::{Rematch, renew};
 use swan_ros::weights::WeightsTracker;
 use swan_ros::{Qos, RecvError, Subscription, TfListener};
 use swan_st_planner::planner::{
@@ -1049,18 +1049,15 @@ fn main() -> anyhow::Result<()> {
             if let Some(s) = out.status {
                 status_pub.publish(s).await?;
             }
-            if rematch.due(weights.publisher_count()) {
-                match node.subscription::<WeightsMsg>(weights_topic, Qos::reliable()) {
-                    Ok(fresh) => {
-                        log::info!(
-                            "the weights' writer is back after DDS had lost it: subscribed to \
-                             /{weights_topic} anew, so that it is matched again"
-                        );
-                        weights = fresh;
-                        st.weights.resubscribed();
-                    }
-                    Err(e) => log::warn!("could not renew the weights subscription: {e}"),
-                }
+            let listed = weights.publisher_count();
+            if renew(
+                &mut rematch,
+                listed,
+                "the weights subscription",
+                &mut weights,
+                || node.subscription::<WeightsMsg>(weights_topic, Qos::reliable()),
+            ) {
+                st.weights.resubscribed();
             }
         }
         Ok(())

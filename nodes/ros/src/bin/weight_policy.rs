@@ -24,7 +24,7 @@ use swan_common::{PlannerWeights, Time, WeightSource};
 use swan_msgs::nav_msgs::{OccupancyGrid, Odometry};
 use swan_msgs::swan_msgs::PlannerWeights as WeightsMsg;
 use swan_ros::convert;
-use swan_ros::rematch::Rematch;
+use swan_ros::rematch::{Rematch, renew};
 use swan_ros::{Qos, RecvError, Subscription};
 use swan_weight_policy::{
     MapPairer, OdomInput, Policy, PolicyError, PolicyInput, PolicyOptions, build_input,
@@ -397,19 +397,18 @@ fn main() -> anyhow::Result<()> {
         }
     };
     ctx.run(|node| async move {
-        let static_maps = node.subscription::<OccupancyGrid>(
-            "weight_policy/static_map",
-            Qos::reliable().with_depth(4),
-        )?;
-        let people_maps = node.subscription::<OccupancyGrid>(
-            "weight_policy/people_map",
-            Qos::reliable().with_depth(4),
-        )?;
+        let map_qos = Qos::reliable().with_depth(4);
+        let mut static_maps =
+            node.subscription::<OccupancyGrid>("weight_policy/static_map", map_qos)?;
+        let mut people_maps =
+            node.subscription::<OccupancyGrid>("weight_policy/people_map", map_qos)?;
         // Best effort reads both best-effort and reliable odometry writers.
-        let odom = node.subscription::<Odometry>("odom", Qos::sensor_data().with_depth(10))?;
+        let odom_qos = Qos::sensor_data().with_depth(10);
+        let mut odom = node.subscription::<Odometry>("odom", odom_qos)?;
         let weights_topic = "st_planner/weights";
         let mut weights_pub = node.publisher::<WeightsMsg>(weights_topic, Qos::reliable())?;
-        let mut rematch = Rematch::new(p.renew_after_rediscovery);
+        // Every endpoint here may cross the link to the NUC (swan_ros::rematch).
+        let mut rematch = [(); 4].map(|_| Rematch::new(p.renew_after_rediscovery));
         let mut rematch_check = tokio::time::interval(Duration::from_secs(1));
         let mut rate = node.clock().rate(1.0 / p.period_s)?;
         let shutdown = node.shutdown().clone();
@@ -427,18 +426,23 @@ fn main() -> anyhow::Result<()> {
                 },
                 // Wall time: with simulated time the clock stops with the link to the simulator.
                 _ = rematch_check.tick() => {
-                    if rematch.due(weights_pub.subscription_count()) {
-                        match node.publisher::<WeightsMsg>(weights_topic, Qos::reliable()) {
-                            Ok(fresh) => {
-                                log::info!(
-                                    "the planner is back after DDS had lost it: publishing \
-                                     /{weights_topic} anew, so that it is matched again"
-                                );
-                                weights_pub = fresh;
-                            }
-                            Err(e) => log::warn!("could not renew the weights writer: {e}"),
-                        }
-                    }
+                    let [w, sm, pm, o] = &mut rematch;
+                    let n = weights_pub.subscription_count();
+                    renew(w, n, "the weights writer", &mut weights_pub, || {
+                        node.publisher::<WeightsMsg>(weights_topic, Qos::reliable())
+                    });
+                    let n = static_maps.publisher_count();
+                    renew(sm, n, "the static map subscription", &mut static_maps, || {
+                        node.subscription::<OccupancyGrid>("weight_policy/static_map", map_qos)
+                    });
+                    let n = people_maps.publisher_count();
+                    renew(pm, n, "the people map subscription", &mut people_maps, || {
+                        node.subscription::<OccupancyGrid>("weight_policy/people_map", map_qos)
+                    });
+                    let n = odom.publisher_count();
+                    renew(o, n, "the /odom subscription", &mut odom, || {
+                        node.subscription::<Odometry>("odom", odom_qos)
+                    });
                 }
                 tick = rate.tick() => {
                     if tick.jumped_back {
