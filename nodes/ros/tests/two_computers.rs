@@ -5,13 +5,17 @@
 //! (an open hall with people walking beside the robot's way, 2x real time), `leg_tracker`, `local_maps`, `st_planner`, `traj_tracker`,
 //! each with `params/<node>.yaml` then `params/stack_sim.yaml` as `swan sim` starts them. In
 //! "orin": a weights publisher (`swan_talker` with `message: weights`, standing in for the
-//! weight policy) sending distinct weights with `source = POLICY` at 1 Hz of sim time.
+//! weight policy) sending distinct weights with `source = POLICY` at 1 Hz of sim time, or, in
+//! the last case, the `weight_policy` node itself with the shipped model, on the maps and
+//! odometry that come over the link.
 //!
-//! The case checks that the planner plans with the Orin's weights while the link is up; that
+//! Each case checks that the planner plans with the Orin's weights while the link is up; that
 //! when the Orin's end of the link goes down (a pulled cable, as the NUC sees it) the planner
 //! falls back to its default weights 2 s of sim time after the last weights it got, while the
 //! robot keeps driving towards its goal without an active collision; and that the Orin's
-//! weights are used again once the link is back (DDS finds the other side again).
+//! weights are used again once the link is back (DDS finds the other side again). The cut is
+//! 3 s, or (long) outlasts the DDS participant lease, so both sides forget each other and must
+//! rediscover (swan_ros::rematch).
 //!
 //! `cargo test -p swan-ros --test two_computers` (root: network namespaces). With
 //! `SWAN_TWO_COMPUTERS_REPORT=FILE` a passing run appends what it measured to FILE (one line).
@@ -44,6 +48,11 @@ const CASES: &[Case] = &[
     Case {
         name: "after_a_cut_longer_than_the_dds_lease_the_orin_is_rediscovered",
         run: long_cut,
+        needs_python: false,
+    },
+    Case {
+        name: "the_weight_policy_on_the_orin_speaks_again_after_a_cut_longer_than_the_lease",
+        run: long_cut_with_the_policy,
         needs_python: false,
     },
 ];
@@ -115,14 +124,21 @@ fn main() -> ExitCode {
 // The two hosts (in the harness's namespace)
 
 fn short_cut() -> CaseResult {
-    two_computers("short")
+    two_computers("short", "talker")
 }
 
 fn long_cut() -> CaseResult {
-    two_computers("long")
+    two_computers("long", "talker")
 }
 
-fn two_computers(cut: &str) -> CaseResult {
+/// The real `weight_policy` node on the Orin (the shipped model on the maps and odometry that
+/// cross the link), so its own endpoints' renewal after DDS rediscovery is exercised too.
+fn long_cut_with_the_policy() -> CaseResult {
+    two_computers("long", "policy")
+}
+
+/// `orin_node`: `talker` (known weights at 1 Hz) or `policy` (the `weight_policy` node).
+fn two_computers(cut: &str, orin_node: &str) -> CaseResult {
     // Unique on the machine: /run/netns is shared with every other sandbox (dds.rs too).
     let tag = format!(
         "{}-{}",
@@ -163,6 +179,7 @@ fn two_computers(cut: &str) -> CaseResult {
     let exe = std::env::current_exe().map_err(|e| e.to_string())?;
     let orin_env = format!("SWAN_TWO_COMPUTERS_ORIN={orin}");
     let cut_env = format!("SWAN_TWO_COMPUTERS_CUT={cut}");
+    let node_env = format!("SWAN_TWO_COMPUTERS_ORIN_NODE={orin_node}");
     let mut side = Proc::spawn(
         Path::new("ip"),
         &[
@@ -174,6 +191,7 @@ fn two_computers(cut: &str) -> CaseResult {
             "SWAN_DDS_INTERFACES=veth-nuc",
             &orin_env,
             &cut_env,
+            &node_env,
             &exe.to_string_lossy(),
         ],
     )?;
@@ -190,7 +208,7 @@ fn two_computers(cut: &str) -> CaseResult {
             .append(true)
             .open(&path)
             .map_err(|e| format!("{path}: {e}"))?;
-        writeln!(f, "{cut}: {line}").map_err(|e| format!("{path}: {e}"))?;
+        writeln!(f, "{cut} ({orin_node}): {line}").map_err(|e| format!("{path}: {e}"))?;
     }
     drop(hosts);
     Ok(())
@@ -347,6 +365,7 @@ fn tail(p: &mut Proc, n: usize) -> String {
 fn nuc_side() -> CaseResult {
     let orin = std::env::var("SWAN_TWO_COMPUTERS_ORIN").map_err(|_| "SWAN_TWO_COMPUTERS_ORIN")?;
     let long = std::env::var("SWAN_TWO_COMPUTERS_CUT").as_deref() == Ok("long");
+    let policy = std::env::var("SWAN_TWO_COMPUTERS_ORIN_NODE").as_deref() == Ok("policy");
     let rt = runtime()?;
     let mut procs: Vec<Proc> = Vec::new();
     let scene = std::env::temp_dir().join(format!(
@@ -354,7 +373,7 @@ fn nuc_side() -> CaseResult {
         std::env::var("ROS_DOMAIN_ID").unwrap_or_default(),
         std::process::id()
     ));
-    let result = rt.block_on(observe(&orin, long, &scene, &mut procs));
+    let result = rt.block_on(observe(&orin, long, policy, &scene, &mut procs));
     let _ = std::fs::remove_file(&scene);
     result.map_err(|e| {
         let logs: Vec<String> = procs.iter_mut().map(|p| tail(p, 25)).collect();
@@ -374,7 +393,13 @@ fn stack_args(node: &str, extra: &[String]) -> Vec<String> {
     args
 }
 
-async fn observe(orin: &str, long: bool, scene: &Path, procs: &mut Vec<Proc>) -> CaseResult {
+async fn observe(
+    orin: &str,
+    long: bool,
+    policy: bool,
+    scene: &Path,
+    procs: &mut Vec<Proc>,
+) -> CaseResult {
     let node = swan_node("two_computers_observer")?;
     let e = |e: swan_ros::RosError| e.to_string();
     let subs = Subs {
@@ -393,34 +418,53 @@ async fn observe(orin: &str, long: bool, scene: &Path, procs: &mut Vec<Proc>) ->
             .subscription("/tf", Qos::reliable().with_depth(100))
             .map_err(e)?,
     };
-    let orins = expected_w();
+    // What the planner's status says while the Orin's weights are in force: the talker's
+    // exact weights, or any the policy marks as its own (not its fallback).
+    let orins = if policy {
+        "weights=policy ".to_string()
+    } else {
+        expected_w()
+    };
     let mut seen = Seen::default();
 
     // The Orin first, so its weights are there once the world starts moving.
-    let talker = bin("swan_talker").display().to_string();
     let mut orin_args: Vec<String> = [
         "netns",
         "exec",
         orin,
         "env",
         "SWAN_DDS_INTERFACES=veth-orin",
-        &talker,
-        "--ros-args",
-        "-p",
-        "message:=weights",
-        "-p",
-        "topic:=/st_planner/weights",
-        "-p",
-        "rate_hz:=1.0",
-        "-p",
-        "qos:=reliable",
-        "-p",
-        "use_sim_time:=true",
     ]
     .map(String::from)
     .to_vec();
-    for (k, v) in ORIN_WEIGHTS {
-        orin_args.extend(["-p".into(), format!("weights.{k}:={v}")]);
+    if policy {
+        let model = repo_root().join("train/models/weight_policy.onnx");
+        orin_args.push(bin("weight_policy").display().to_string());
+        orin_args.extend(stack_args(
+            "weight_policy",
+            &[format!("model_path:={}", model.display())],
+        ));
+    } else {
+        orin_args.push(bin("swan_talker").display().to_string());
+        orin_args.extend(
+            [
+                "--ros-args",
+                "-p",
+                "message:=weights",
+                "-p",
+                "topic:=/st_planner/weights",
+                "-p",
+                "rate_hz:=1.0",
+                "-p",
+                "qos:=reliable",
+                "-p",
+                "use_sim_time:=true",
+            ]
+            .map(String::from),
+        );
+        for (k, v) in ORIN_WEIGHTS {
+            orin_args.extend(["-p".into(), format!("weights.{k}:={v}")]);
+        }
     }
     let orin_args: Vec<&str> = orin_args.iter().map(String::as_str).collect();
     procs.push(Proc::spawn(Path::new("ip"), &orin_args)?);
