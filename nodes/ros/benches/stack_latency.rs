@@ -212,21 +212,7 @@ fn inner() -> Result<(), String> {
             .map_err(e)?;
 
         let mut procs: Vec<(String, support::Proc)> = Vec::new();
-        let talker_args: Vec<String> = [
-            "--ros-args",
-            "-p",
-            "message:=weights",
-            "-p",
-            "topic:=/st_planner/weights",
-            "-p",
-            "rate_hz:=1.0",
-            "-p",
-            "qos:=reliable",
-            "-p",
-            "use_sim_time:=true",
-        ]
-        .map(String::from)
-        .to_vec();
+        let talker_args = support::weights_talker_args();
         procs.push((
             "weights (policy stand-in)".into(),
             spawn(&support::bin("swan_talker"), &talker_args)?,

@@ -476,3 +476,23 @@ pub fn check_params_file(node: &str) -> CaseResult {
         ))
     }
 }
+
+/// `swan_talker` arguments for a policy stand-in: weights on `/st_planner/weights`, reliable,
+/// at 1 Hz of sim time (its default weights unless `-p weights.*:=` follow).
+pub fn weights_talker_args() -> Vec<String> {
+    [
+        "--ros-args",
+        "-p",
+        "message:=weights",
+        "-p",
+        "topic:=/st_planner/weights",
+        "-p",
+        "rate_hz:=1.0",
+        "-p",
+        "qos:=reliable",
+        "-p",
+        "use_sim_time:=true",
+    ]
+    .map(String::from)
+    .to_vec()
+}
