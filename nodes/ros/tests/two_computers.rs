@@ -117,17 +117,7 @@ fn main() -> ExitCode {
             }
         };
     }
-    if std::env::var_os("SWAN_RUN_KNOWN_FAILING").is_some() {
-        harness_limited(CASES, TC_LIMIT)
-    } else {
-        println!(
-            "note: {} left out as known to fail intermittently (1 run of 3: a status at start-up \
-             said no weights received after one had said the policy's); SWAN_RUN_KNOWN_FAILING=1 \
-             runs it",
-            CASES[2].name
-        );
-        harness_limited(&CASES[..2], TC_LIMIT)
-    }
+    harness_limited(CASES, TC_LIMIT)
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -502,11 +492,15 @@ async fn observe(
     .await?;
     let t_cut = seen.sim_time_s;
     let d_cut = seen.last_distance().unwrap_or(f64::NAN);
-    let since_policy: Vec<&(f64, InForce, String)> = seen
+    // In arrival order from the first status with the Orin's weights: a status stamped at the
+    // same sim time but made before those weights were read may arrive just before it.
+    let first_orins = seen
         .statuses
         .iter()
-        .filter(|(s, ..)| *s >= t_policy)
-        .collect();
+        .position(|(_, f, _)| *f == InForce::Orins)
+        .unwrap_or(0);
+    let since_policy: Vec<&(f64, InForce, String)> =
+        seen.statuses.iter().skip(first_orins).collect();
     if let Some((s, _, m)) = since_policy.iter().find(|(_, f, _)| *f != InForce::Orins) {
         return Err(format!(
             "with the link up, a status at {s:.2} s did not show the Orin's weights {orins}: {m}"
