@@ -348,21 +348,7 @@ impl Node {
         qos: Qos,
     ) -> Result<Subscription<M>, RosError> {
         let (resolved, t) = self.topic::<M>("subscription", topic, qos)?;
-        let inner = self
-            .shared
-            .ros()
-            .create_subscription::<M>(&t, None)
-            .map_err(|e| RosError::Create {
-                what: "subscription",
-                topic: resolved.clone(),
-                type_name: M::type_name(),
-                message: e.to_string(),
-            })?;
-        log::debug!("subscribed to {} on {resolved} ({qos:?})", M::type_name());
-        Ok(Subscription {
-            inner,
-            endpoint: Endpoint::new::<M>(resolved, qos, &self.shared),
-        })
+        subscribe(&self.shared, resolved, &t, qos)
     }
 
     fn follow_clock(&self, feed: SimTimeFeed) -> Result<tokio::task::JoinHandle<()>, RosError> {
@@ -371,22 +357,8 @@ impl Node {
         let qos = Qos::sensor_data().with_depth(1);
         let (resolved, topic) = self.topic::<ClockMsg>("subscription", "/clock", qos)?;
         let shared = Arc::clone(&self.shared);
-        let make = move || -> Result<Subscription<ClockMsg>, String> {
-            let inner = shared
-                .ros()
-                .create_subscription::<ClockMsg>(&topic, None)
-                .map_err(|e| e.to_string())?;
-            Ok(Subscription {
-                inner,
-                endpoint: Endpoint::new::<ClockMsg>(resolved.clone(), qos, &shared),
-            })
-        };
-        let mut sub = make().map_err(|message| RosError::Create {
-            what: "subscription",
-            topic: "/clock".into(),
-            type_name: ClockMsg::type_name(),
-            message,
-        })?;
+        let make = move || subscribe::<ClockMsg>(&shared, resolved.clone(), &topic, qos);
+        let mut sub = make()?;
         Ok(tokio::spawn(async move {
             // Simulated time stops with the link to the simulator, so this watch runs on wall
             // time (crate::rematch: a clock lost for longer than the DDS lease).
@@ -408,23 +380,42 @@ impl Node {
                         }
                     },
                     _ = check.tick() => {
-                        if rematch.due(sub.publisher_count()) {
-                            match make() {
-                                Ok(fresh) => {
-                                    log::info!(
-                                        "/clock's publisher is back after DDS had lost it: \
-                                         subscribed anew, so that it is matched again"
-                                    );
-                                    sub = fresh;
-                                }
-                                Err(e) => log::warn!("could not renew the /clock subscription: {e}"),
-                            }
-                        }
+                        let listed = sub.publisher_count();
+                        crate::rematch::renew(
+                            &mut rematch,
+                            listed,
+                            "the /clock subscription",
+                            &mut sub,
+                            &make,
+                        );
                     }
                 }
             }
         }))
     }
+}
+
+/// A subscription to `M` on the already resolved `topic` (`resolved` is its name).
+fn subscribe<M: RosMessage>(
+    shared: &Arc<Shared>,
+    resolved: String,
+    topic: &rustdds::Topic,
+    qos: Qos,
+) -> Result<Subscription<M>, RosError> {
+    let inner = shared
+        .ros()
+        .create_subscription::<M>(topic, None)
+        .map_err(|e| RosError::Create {
+            what: "subscription",
+            topic: resolved.clone(),
+            type_name: M::type_name(),
+            message: e.to_string(),
+        })?;
+    log::debug!("subscribed to {} on {resolved} ({qos:?})", M::type_name());
+    Ok(Subscription {
+        inner,
+        endpoint: Endpoint::new::<M>(resolved, qos, shared),
+    })
 }
 
 /// What a publisher or subscription needs to find its matches in discovery data.

@@ -57,7 +57,7 @@ fn metrics(out: &Path) -> Result<Vec<BTreeMap<String, String>>, String> {
 
 /// The episode the scene-3 case runs: 7 pedestrians, two of them crossing the doorway while
 /// the robot goes through (it passes people at 0.05-0.6 m). Over DDS each run of it differs
-/// (message timing), so it is a sample, not a replay: 26 of 27 runs in the debug build reached
+/// (message timing), so it is a sample, not a replay: 29 of 30 runs in the debug build reached
 /// the goal, none collided (docs/closed_loop.md).
 const SCENE3_SEED: &str = "9";
 /// Runs of the episode, each a fresh stack, until one reaches the goal. Every run must be free

@@ -17,7 +17,7 @@ use swan_common::params::{NodeParams, Violation, check_positive, check_range, ch
 use swan_common::{PlannerWeights, WeightSource};
 use swan_msgs::sensor_msgs::LaserScan;
 use swan_msgs::swan_msgs::PlannerWeights as WeightsMsg;
-use swan_ros::rematch::Rematch;
+use swan_ros::rematch::{Rematch, renew};
 use swan_ros::synthetic::RoomLidar;
 use swan_ros::{Publisher, Qos, convert};
 
@@ -236,24 +236,18 @@ fn main() -> anyhow::Result<()> {
                 tick = rate.tick() => tick,
                 // Wall time: with simulated time the clock stops with the link to the simulator.
                 _ = rematch_check.tick() => {
-                    let matched = match &sender {
-                        Sender::Scan(_, publisher) => publisher.subscription_count(),
-                        Sender::Weights(_, _, publisher) => publisher.subscription_count(),
-                    };
-                    if rematch.due(matched) {
-                        let renewed = match &mut sender {
-                            Sender::Scan(_, publisher) => {
-                                node.publisher(&p.topic, qos).map(|fresh| *publisher = fresh)
-                            }
-                            Sender::Weights(_, _, publisher) => {
-                                node.publisher(&p.topic, qos).map(|fresh| *publisher = fresh)
-                            }
-                        };
-                        match renewed {
-                            Ok(()) => log::info!(
-                                "subscribers back after DDS had lost them: publishing anew"
-                            ),
-                            Err(e) => log::warn!("could not renew the writer: {e}"),
+                    match &mut sender {
+                        Sender::Scan(_, publisher) => {
+                            let n = publisher.subscription_count();
+                            renew(&mut rematch, n, "the writer", publisher, || {
+                                node.publisher(&p.topic, qos)
+                            });
+                        }
+                        Sender::Weights(_, _, publisher) => {
+                            let n = publisher.subscription_count();
+                            renew(&mut rematch, n, "the writer", publisher, || {
+                                node.publisher(&p.topic, qos)
+                            });
                         }
                     }
                     continue;
