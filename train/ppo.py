@@ -153,6 +153,8 @@ def parse_args(argv=None):
     p.add_argument("--gamma", type=float, default=0.99)
     p.add_argument("--gae-lambda", type=float, default=0.95)
     p.add_argument("--clip", type=float, default=0.2)
+    p.add_argument("--target-kl", type=float, default=0.02,
+                   help="an update stops its epochs once a minibatch's KL from the rollout policy exceeds 1.5x this (0: never)")
     p.add_argument("--value-coef", type=float, default=0.5)
     p.add_argument("--max-grad-norm", type=float, default=0.5)
     p.add_argument("--lr", type=float, default=1e-3, help="encoder and critic (paper: 1e-3)")
@@ -166,13 +168,16 @@ def parse_args(argv=None):
     p.add_argument("--checkpoint-every", type=int, default=100, help="episodes between kept checkpoints")
     p.add_argument("--max-updates", type=int, default=0, help="stop after this many updates (0: no limit; smoke tests)")
     p.add_argument("--no-progress", action="store_true")
-    return p.parse_args(argv)
+    args = p.parse_args(argv)
+    if args.target_kl < 0:
+        p.error("--target-kl must be 0 (off) or positive")
+    return args
 
 
 EPISODE_FIELDS = ["episode", "env", "seed", "return", "length", "outcome", "sim_time_s",
                   "contact_steps", "active_contact_steps", "std", "update", "samples", "wall_s"]
 UPDATE_FIELDS = ["update", "episodes", "samples", "std", "policy_loss", "value_loss", "approx_kl",
-                 "clip_frac", "mean_value", "rollout_s", "update_s", "samples_per_s"]
+                 "clip_frac", "mean_value", "rollout_s", "update_s", "samples_per_s", "minibatches"]
 
 
 def to_tensors(obs, device):
@@ -270,7 +275,10 @@ def main(argv=None):
     ep_file = open(args.out / "episodes.csv", "a", newline="")
     up_file = open(args.out / "updates.csv", "a", newline="")
     ep_csv = csv.DictWriter(ep_file, EPISODE_FIELDS)
-    up_csv = csv.DictWriter(up_file, UPDATE_FIELDS)
+    # A run resumed from before a column was added keeps its header (the new column is left out).
+    old_header = (args.out / "updates.csv").read_text().partition("\n")[0] if up_file.tell() else ""
+    up_csv = csv.DictWriter(up_file, old_header.split(",") if old_header else UPDATE_FIELDS,
+                            extrasaction="ignore")
     if ep_file.tell() == 0:
         ep_csv.writeheader()
     if up_file.tell() == 0:
@@ -367,7 +375,10 @@ def main(argv=None):
         b_adv = (b_adv - b_adv.mean()) / (b_adv.std() + 1e-8)
         stats = {"policy_loss": 0.0, "value_loss": 0.0, "approx_kl": 0.0, "clip_frac": 0.0}
         count = 0
+        kl_exceeded = False
         for _ in range(args.epochs):
+            if kl_exceeded:
+                break
             perm = torch.randperm(N, device=device)
             for s in range(0, N, args.minibatch):
                 idx = perm[s:s + args.minibatch]
@@ -385,13 +396,21 @@ def main(argv=None):
                 with torch.no_grad():
                     stats["policy_loss"] += pl.item()
                     stats["value_loss"] += vl.item()
-                    stats["approx_kl"] += (old_logp[idx] - logp).mean().item()
+                    # Schulman's estimator (ratio - 1) - log ratio: unbiased and never negative.
+                    kl = ((ratio - 1) - (logp - old_logp[idx])).mean().item()
+                    stats["approx_kl"] += kl
                     stats["clip_frac"] += ((ratio - 1).abs() > args.clip).float().mean().item()
                 count += 1
+                # The learning rates stay while the std falls, so the same step moves the mean
+                # by ever more stds: without this the runs thrashed at std 0.1-0.15 (clip
+                # fraction 0.4-0.6, KL 0.1-0.5 per update) and lost what they had learned.
+                if args.target_kl > 0 and kl > 1.5 * args.target_kl:
+                    kl_exceeded = True
+                    break
         update += 1
         update_s = time.time() - t1
         row = {k: v / max(count, 1) for k, v in stats.items()}
-        row.update(update=update, episodes=episodes_done, samples=samples, std=std,
+        row.update(update=update, episodes=episodes_done, samples=samples, std=std, minibatches=count,
                    mean_value=float(buf_val.mean()), rollout_s=round(rollout_s, 3),
                    update_s=round(update_s, 3), samples_per_s=round(N / max(rollout_s, 1e-9), 2))
         up_csv.writerow(row)
