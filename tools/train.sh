@@ -2,6 +2,7 @@
 # Trains the weight policy (train/ppo.py) over the Rust closed loop.
 #   tools/train.sh --episodes 2000 --envs 2 --seed 1 --out train/runs/v1     # train (ppo.py args)
 #   tools/train.sh --export train/runs/v1/checkpoint.pt --out train/runs/v1/policy.onnx
+#   tools/train.sh --select train/runs/v1 --from 800   # rank checkpoints in validation worlds
 # Creates (once) the training venv from tools/requirements-train.txt, builds the swan_gym
 # extension (maturin develop --release) into it, then runs ppo.py (or export.py).
 #   SWAN_TRAIN_VENV   the venv (default ~/.cache/swan/venv-train)
@@ -27,5 +28,9 @@ export CARGO_TARGET_DIR="${CARGO_TARGET_DIR:-$root/target}"
 if [ "${1:-}" = "--export" ]; then
     shift
     exec "$venv/bin/python" "$root/train/export.py" "$@"
+fi
+if [ "${1:-}" = "--select" ]; then
+    shift
+    exec "$venv/bin/python" "$root/train/select_checkpoint.py" "$@"
 fi
 exec "$venv/bin/python" "$root/train/ppo.py" "$@"
