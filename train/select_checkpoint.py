@@ -129,27 +129,33 @@ def main(argv=None):
     if args.every < 1:
         p.error("--every must be at least 1")
 
-    scenes = validation_scenes(args.worlds, args.first_world)  # validates --worlds before any work
-    out = args.out or (args.runs[0] if args.runs[0].is_dir() else args.runs[0].parent) / "selection"
-    (out / "onnx").mkdir(parents=True, exist_ok=True)
-    models = []
+    try:
+        scenes = validation_scenes(args.worlds, args.first_world)  # before any work
+    except ValueError as e:
+        p.error(str(e))
+    found = []  # (run name, episode, checkpoint), all checked before anything is written
     for run in args.runs:
         m = CHECKPOINT.search(run.name)
         if run.is_file() and m:
-            found, run = [(int(m.group(1)), run)], run.parent
+            found.append((run.parent.name, int(m.group(1)), run))
         elif run.is_dir():
-            found = checkpoints(run, args.first, args.every)
-            if not found:
+            kept = checkpoints(run, args.first, args.every)
+            if not kept:
                 sys.exit(f"{run}: no checkpoint-epNNNNN.pt from episode {args.first} on")
+            found += [(run.name, episode, ck) for episode, ck in kept]
         else:
             sys.exit(f"{run}: neither a run directory nor a checkpoint-epNNNNN.pt file")
-        for episode, ck in found:
-            onnx = out / "onnx" / f"{run.name}-ep{episode:05d}.onnx"
-            if not onnx.exists():
-                from export import main as export  # torch only where it is needed
+    out = args.out or (args.runs[0] if args.runs[0].is_dir() else args.runs[0].parent) / "selection"
+    (out / "onnx").mkdir(parents=True, exist_ok=True)
+    models = []
+    for name, episode, ck in found:
+        onnx = out / "onnx" / f"{name}-ep{episode:05d}.onnx"
+        # Re-exported when the checkpoint is newer (a run trained again into the same dir).
+        if not onnx.exists() or onnx.stat().st_mtime < ck.stat().st_mtime:
+            from export import main as export  # torch only where it is needed
 
-                export([str(ck), "--out", str(onnx), "--reference-count", "2"])
-            models.append(onnx)
+            export([str(ck), "--out", str(onnx), "--reference-count", "2"])
+        models.append(onnx)
 
     cmd = [str(swan_eval_binary()), "--scenes", ",".join(scenes), "--runs", str(args.runs_per_world),
            "--methods", ",".join([REFERENCE] + [f"onnx:{m}" for m in models]),
@@ -157,7 +163,8 @@ def main(argv=None):
     if args.threads:
         cmd += ["--threads", str(args.threads)]
     print(" ".join(cmd), flush=True)
-    subprocess.run(cmd, check=True)
+    if subprocess.run(cmd).returncode != 0:
+        sys.exit("swan-eval failed (its message is above); nothing was ranked")
     with open(out / "eval" / "runs.csv", newline="") as f:
         scores = summarise(csv.DictReader(f))
 
