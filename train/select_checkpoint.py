@@ -93,11 +93,15 @@ def ranked(scores: dict[str, Score]) -> list[Score]:
     return sorted(cands, key=lambda s: (s.rank_key, s.method), reverse=True)
 
 
+def in_order(scores: dict[str, Score]) -> list[Score]:
+    """The reference first, then the candidates best first: the order of every output."""
+    return ([scores[REFERENCE]] if REFERENCE in scores else []) + ranked(scores)
+
+
 def table(scores: dict[str, Score]) -> str:
     lines = ["| method | complete | collided runs | active collisions | mean time (complete) |",
              "|---|---|---|---|---|"]
-    order = ([scores[REFERENCE]] if REFERENCE in scores else []) + ranked(scores)
-    for s in order:
+    for s in in_order(scores):
         lines.append(f"| {s.method} | {s.complete} / {s.runs} | {s.collided} | "
                      f"{s.active_collisions} | {s.mean_time_s:.1f} s |")
     return "\n".join(lines) + "\n"
@@ -172,7 +176,7 @@ def main(argv=None):
     with open(out / "selection.csv", "w", newline="") as f:
         w = csv.writer(f)
         w.writerow(["method", "runs", "complete", "collided", "active_collisions", "mean_time_s"])
-        for s in [scores[REFERENCE]] + ranked(scores):
+        for s in in_order(scores):
             w.writerow([s.method, s.runs, s.complete, s.collided, s.active_collisions, f"{s.mean_time_s:.2f}"])
     md = (f"Validation: {len(scenes)} generated worlds ({scenes[0]}..{scenes[-1].split(':')[1]}), "
           f"{args.runs_per_world} run(s) each, ground truth, 60 s limit.\n\n" + table(scores) +
