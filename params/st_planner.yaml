@@ -89,4 +89,8 @@ st_planner:
         # holds the robot for something the plan passes closer than the stop zone allows.
         stall_timeout_s: 5.0
         stall_distance_m: 0.1   # m
+        # Blocked recovery: standing this long while every replan fails (not for an
+        # unreachable goal) backs out too, s (0: never). Ends the doorway standoff with a
+        # person waiting to come through.
+        blocked_timeout_s: 8.0
     use_sim_time: false

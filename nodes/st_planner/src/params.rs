@@ -208,6 +208,14 @@ pub struct ReplanParams {
     pub stall_timeout_s: f64,
     /// Movement that ends a stall, metres.
     pub stall_distance_m: f64,
+    /// Blocked recovery: the robot within `stall_distance_m` of where it stood this long while
+    /// every replan failed (it holds a braking plan) and the goal was not reached, seconds,
+    /// backs out as above, if the arc is clear of people. It breaks the doorway standoff: a
+    /// person waiting to come through a door the robot stands in, whose predicted path every
+    /// forward plan must squeeze past, which waiting never ends. Not after `Unreachable`
+    /// (the robot stands where the way ends; backing out would only shuttle). Longer than
+    /// `stall_timeout_s` so that people crossing in front pass before it. 0 disables it.
+    pub blocked_timeout_s: f64,
 }
 
 impl Default for ReplanParams {
@@ -229,6 +237,7 @@ impl Default for ReplanParams {
             recovery_speed_mps: 0.3,
             stall_timeout_s: 5.0,
             stall_distance_m: 0.1,
+            blocked_timeout_s: 8.0,
         }
     }
 }
@@ -424,6 +433,7 @@ impl NodeParams for StPlannerParams {
         check_range("replan.recovery_speed_mps", r.recovery_speed_mps, 0.01, 2.0)?;
         check_range("replan.stall_timeout_s", r.stall_timeout_s, 0.0, 600.0)?;
         check_range("replan.stall_distance_m", r.stall_distance_m, 0.0, 10.0)?;
+        check_range("replan.blocked_timeout_s", r.blocked_timeout_s, 0.0, 600.0)?;
         Ok(())
     }
 }

@@ -107,7 +107,8 @@ pub enum ReplanReason {
     Periodic,
     /// The current plan ended short of the goal, or is a braking plan.
     PlanExhausted,
-    /// The robot stood still for `replan.stall_timeout_s` with a forward plan: backing out.
+    /// The robot stood still for `replan.stall_timeout_s` with a forward plan, or for
+    /// `replan.blocked_timeout_s` with every replan failing: backing out.
     Stalled,
 }
 
@@ -305,9 +306,11 @@ pub struct PlannerState {
     weights_received: bool,
     last_replan: Option<Time>,
     consecutive_failures: u32,
-    /// Since when, and where, the robot has stood with a forward plan (see
-    /// `replan.stall_timeout_s`).
+    /// Since when, and where, the robot has stood with a forward plan or held by failed
+    /// replans (see `replan.stall_timeout_s`, `replan.blocked_timeout_s`).
     stall: Option<(Time, DVec2)>,
+    /// The last rejected replan's reason (cleared by a success).
+    last_failure: Option<FailureReason>,
     /// Totals since start, for diagnostics.
     pub total_replans: u64,
     pub total_failures: u64,
@@ -325,6 +328,7 @@ impl PlannerState {
             last_replan: None,
             consecutive_failures: 0,
             stall: None,
+            last_failure: None,
             total_replans: 0,
             total_failures: 0,
             total_rejected_inputs: 0,
@@ -1026,6 +1030,7 @@ impl Planner {
                 status.source = PlanSource::Optimised;
                 status.success = true;
                 state.consecutive_failures = 0;
+                state.last_failure = None;
                 state.plan = Some(Plan {
                     trajectory: sol.trajectory,
                     goal,
@@ -1075,14 +1080,25 @@ impl Planner {
             let end = p.trajectory.eval_rel(p.trajectory.duration_s()).position_m;
             !p.braking && !p.reverse && (end - here).length() > r.stall_distance_m
         });
-        if r.stall_timeout_s <= 0.0 || !forward_plan {
+        // Held by failed replans (braking, or a back-out that could not move), for any reason
+        // but the way ending here.
+        let blocked = state.last_failure.is_some()
+            && !matches!(state.last_failure, Some(FailureReason::Unreachable));
+        let timeout_s = if forward_plan {
+            r.stall_timeout_s
+        } else if blocked {
+            r.blocked_timeout_s
+        } else {
+            0.0
+        };
+        if timeout_s <= 0.0 {
             state.stall = None;
             return None;
         }
         let now = input.now;
         match state.stall {
             Some((since, at)) if (here - at).length() <= r.stall_distance_m && now >= since => {
-                if secs_between(now, since) < r.stall_timeout_s {
+                if secs_between(now, since) < timeout_s {
                     return None;
                 }
             }
@@ -1148,6 +1164,7 @@ impl Planner {
     ) -> PlannerOutput {
         let (field, now) = (input.field, input.now);
         status.failure = Some(failure);
+        state.last_failure = Some(failure);
         state.consecutive_failures += 1;
         state.total_failures += 1;
         let keep = state.plan.as_ref().is_some_and(|plan| {

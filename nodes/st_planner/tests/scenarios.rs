@@ -897,6 +897,8 @@ fn stopped_at_a_door_at_an_angle_backs_out_and_goes_through() {
 fn without_the_back_out_the_robot_stays_stuck_at_the_door() {
     let mut params = StPlannerParams::default();
     params.replan.recovery_after_failures = 0;
+    // The blocked timeout backs out too (after 8 s instead of 5 failures).
+    params.replan.blocked_timeout_s = 0.0;
     let world = scene3_door();
     let goal = Goal::stop_at(DVec2::new(3.0, 0.5));
     let (x, y, yaw) = DOOR_START;
@@ -1066,6 +1068,44 @@ fn held_at_rest_with_a_forward_plan_backs_out_after_the_stall_timeout() {
     // A person standing just behind the robot: no room to back out, so no stall recovery.
     let blocked = World::new(corridor(), vec![person(3, -0.7, 0.0, 0.0, 0.0)]);
     assert!(held_in_place(&params, &blocked, robot, goal, timeout + 3.0).is_none());
+}
+
+#[test]
+fn blocked_in_front_of_a_door_by_a_person_standing_in_it_backs_out_after_the_blocked_timeout() {
+    // The doorway standoff: a person waits in the door the robot faces, every plan fails
+    // against them (not touching the robot: no back-out for that), and neither moves.
+    // Waiting is right for `blocked_timeout_s`; then the robot backs away and opens the door.
+    let params = StPlannerParams::default();
+    let timeout = params.replan.blocked_timeout_s;
+    assert!(timeout > params.replan.stall_timeout_s);
+    let mut world = scene3_door();
+    world.people = vec![person(4, 0.4, 0.0, 0.0, 0.0)];
+    let goal = Goal::stop_at(DVec2::new(3.0, 0.0));
+    let robot = robot_at(-1.6, 0.0, 0.0, 0.0);
+    let mut state = PlannerState::default();
+    let out = Planner::update(
+        &params,
+        &mut state,
+        world.input(Time::ZERO, robot, Some(goal)),
+    );
+    // Around the person into a jamb, or into the person: it fails either way.
+    assert!(
+        matches!(out.status.failure, Some(FailureReason::InCollision { .. })),
+        "{:?}",
+        out.status
+    );
+    let (t, tr) = held_in_place(&params, &world, robot, goal, timeout + 3.0).expect("blocked");
+    assert!(
+        t >= timeout - 1e-9 && t <= timeout + 0.25,
+        "backed out at {t} s (blocked timeout {timeout} s)"
+    );
+    let end = tr.eval_rel(tr.duration_s()).position_m;
+    assert!(end.x < robot.pose.x_m - 0.3, "away from the door: {end:?}");
+
+    // Disabled: it waits.
+    let mut off = params.clone();
+    off.replan.blocked_timeout_s = 0.0;
+    assert!(held_in_place(&off, &world, robot, goal, timeout + 3.0).is_none());
 }
 
 #[test]
