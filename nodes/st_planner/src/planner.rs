@@ -384,6 +384,12 @@ impl From<Collision> for FailureReason {
 /// velocity from positions given at trajectory time `from_s`). Constant-velocity predictions
 /// are only trusted over the horizon; static obstacles are checked to the end, so a plan that
 /// ends in a wall is never accepted.
+///
+/// A body that starts inside the static margin (but no deeper than
+/// [`ESCAPE_MIN_CLEARANCE_M`]) may leave it: until its clearance first reaches the margin it
+/// must only never get closer than where it started (less [`GRID_RIPPLE_M`]), and it must
+/// reach the margin before the trajectory ends. Without this a robot the tracker or a push
+/// left a centimetre too close to a jamb could plan nothing at all, forwards or back.
 #[allow(clippy::too_many_arguments)]
 pub fn first_collision(
     params: &StPlannerParams,
@@ -422,21 +428,72 @@ pub fn first_collision_directed(
     let fp = FootprintModel::new(params);
     let margin = Margins::of(params);
     let end = trajectory.duration_s();
-    body_samples(params, trajectory, from_s, end, start_heading, reverse, 0).find_map(
-        |(t, position, heading)| {
-            let rel = t - from_s;
-            collision_at(
-                &fp,
-                margin,
-                position,
-                heading,
-                rel,
-                rel <= people_horizon_s,
-                people,
-                field,
-            )
-        },
-    )
+    // Some(floor) while the body is leaving the margin it started in.
+    let mut escaping: Option<f64> = None;
+    let mut last: Option<(f64, DVec2, f64)> = None;
+    for (k, (t, position, heading)) in
+        body_samples(params, trajectory, from_s, end, start_heading, reverse, 0).enumerate()
+    {
+        let rel = t - from_s;
+        let mut m = margin;
+        if escaping.is_some() || k == 0 {
+            let c = static_clearance_at(&fp, field, position, heading);
+            if k == 0 && c < margin.static_m && c >= ESCAPE_MIN_CLEARANCE_M {
+                escaping = Some(c - GRID_RIPPLE_M);
+            } else if escaping.is_some() && c >= margin.static_m {
+                escaping = None;
+            }
+            if let Some(floor) = escaping {
+                m.static_m = floor;
+            }
+            last = Some((rel, position, c));
+        }
+        let hit = collision_at(
+            &fp,
+            m,
+            position,
+            heading,
+            rel,
+            rel <= people_horizon_s,
+            people,
+            field,
+        );
+        if hit.is_some() {
+            return hit;
+        }
+    }
+    match (escaping, last) {
+        // Still inside the margin at the end: it never got out.
+        (Some(_), Some((rel, position, c))) => Some(Collision {
+            time_s: rel,
+            clearance_m: c,
+            with_person: None,
+            position_m: position,
+        }),
+        _ => None,
+    }
+}
+
+/// How far inside an obstacle (by the covering circles, which reach up to a few centimetres
+/// beyond the body's sides) a body may start and still plan its way out, metres.
+const ESCAPE_MIN_CLEARANCE_M: f64 = -0.02;
+
+/// The distance field is bilinear in the distances at 0.1 m cell centres, so along a path
+/// parallel to a wall or past a corner the clearance it gives wavers by up to about 3 cm
+/// (measured beside the scene-3 door jamb); "never closer than at the start" allows that.
+const GRID_RIPPLE_M: f64 = 0.03;
+
+/// Static clearance of the covering circles with the body at `p` facing `heading`, metres.
+fn static_clearance_at(
+    fp: &FootprintModel,
+    field: &dyn DistanceField,
+    p: DVec2,
+    heading: DVec2,
+) -> f64 {
+    fp.circle_offsets_m
+        .iter()
+        .map(|&o| field.distance_and_gradient(p + o * heading).0 - fp.circle_radius_m)
+        .fold(f64::INFINITY, f64::min)
 }
 
 /// The body along `trajectory` every `collision_check_dt_s` from `from_s` to `end`
@@ -548,9 +605,13 @@ fn start_collision(
     } else {
         DVec2::X
     };
+    // Inside the static margin but not deeper than the escape floor, a plan may still lead out
+    // (see [`first_collision_directed`]); only deeper is every plan doomed.
+    let mut margins = Margins::of(params);
+    margins.static_m = margins.static_m.min(ESCAPE_MIN_CLEARANCE_M);
     collision_at(
         &FootprintModel::new(params),
-        Margins::of(params),
+        margins,
         head.position_m,
         heading,
         0.0,
@@ -1351,11 +1412,7 @@ fn back_out(
 
 /// Static clearance of the footprint's covering circles at `pose`, metres.
 fn static_clearance(fp: &FootprintModel, field: &dyn DistanceField, pose: Pose2) -> f64 {
-    let (p, h) = (pose.position(), pose.heading());
-    fp.circle_offsets_m
-        .iter()
-        .map(|&o| field.distance_and_gradient(p + o * h).0 - fp.circle_radius_m)
-        .fold(f64::INFINITY, f64::min)
+    static_clearance_at(fp, field, pose.position(), pose.heading())
 }
 
 /// Whether backing along the arc keeps clear of static obstacles. The covering circles reach a
@@ -1371,7 +1428,7 @@ fn backs_out_clear(
     length: f64,
 ) -> bool {
     let c0 = static_clearance(fp, field, start);
-    let floor = c0.min(params.replan.collision_margin_m);
+    let floor = c0.min(params.replan.collision_margin_m) - GRID_RIPPLE_M;
     let steps = ((length / 0.02).ceil() as usize).max(1);
     let mut c = c0;
     for k in 1..=steps {

@@ -161,6 +161,57 @@ fn assert_plan_clear(params: &StPlannerParams, world: &World, tr: &PolyTrajector
     assert!(c.is_none(), "plan collides: {c:?}");
 }
 
+/// A straight constant-velocity line from `from` to `to` over `seconds`.
+fn line(from: DVec2, to: DVec2, seconds: f64) -> PolyTrajectory {
+    let v = (to - from) / seconds;
+    PolyTrajectory {
+        start_time: Time::ZERO,
+        pieces: vec![swan_common::PolyPiece {
+            duration_s: seconds,
+            coeffs: [
+                [from.x, v.x, 0.0, 0.0, 0.0, 0.0],
+                [from.y, v.y, 0.0, 0.0, 0.0, 0.0],
+            ],
+        }],
+    }
+}
+
+#[test]
+fn a_body_starting_just_inside_the_margin_may_plan_its_way_out_but_not_closer_or_along() {
+    // A wall whose face is at y = 1.0; the robot faces +x. With the covering circles (0.39 m
+    // radius) at y = 0.6 the circles' clearance is 0.01 m, inside the 0.05 m margin.
+    let params = StPlannerParams::default();
+    let field = ShapeField::open().with_box(DVec2::new(-5.0, 1.0), DVec2::new(5.0, 3.0));
+    let fp = swan_st_planner::cost::FootprintModel::new(&params);
+    let y0 = 1.0 - fp.circle_radius_m - 0.01;
+    let start = DVec2::new(0.0, y0);
+    let check = |tr: &PolyTrajectory| first_collision(&params, tr, 0.0, 3.0, DVec2::X, &[], &field);
+    // Away from the wall, forwards at a slant: out of the margin, accepted.
+    let away = line(start, DVec2::new(2.0, y0 - 0.5), 2.0);
+    assert!(check(&away).is_none(), "{:?}", check(&away));
+    // Along the wall: never leaves the margin, rejected (at its end).
+    let along = line(start, DVec2::new(2.0, y0), 2.0);
+    let c = check(&along).expect("never out of the margin");
+    assert!(c.time_s > 1.9 && c.with_person.is_none(), "{c:?}");
+    // Toward the wall (3 cm inside the margin; the slant alone takes the front circle 3.4 cm
+    // closer): rejected where it gets closer than the start less the grid ripple.
+    let start3 = DVec2::new(0.0, 1.0 - fp.circle_radius_m - 0.03);
+    let toward = line(start3, DVec2::new(2.0, start3.y + 0.1), 2.0);
+    let c = check(&toward).expect("closer than the start");
+    assert!(
+        c.time_s > 0.3 && c.time_s < 1.0 && c.clearance_m < -0.03,
+        "{c:?}"
+    );
+    // Deeper than the escape floor (5 cm in): every plan fails, away or not.
+    let deep = DVec2::new(0.0, 1.0 - fp.circle_radius_m + 0.05);
+    let out = line(deep, DVec2::new(2.0, deep.y - 0.8), 2.0);
+    assert!(check(&out).is_some());
+    // Outside the margin the plain rule holds: a plan that enters it is rejected.
+    let clear = DVec2::new(0.0, 0.0);
+    let into = line(clear, DVec2::new(2.0, 1.0 - fp.circle_radius_m - 0.02), 2.0);
+    assert!(check(&into).is_some());
+}
+
 #[test]
 fn head_on_pedestrian_in_corridor() {
     let params = StPlannerParams::default();
