@@ -904,6 +904,21 @@ fn closed_loop_with_reversing(
     (robot, min_wall, false, reversing)
 }
 
+/// The planner's first cycle from a fresh state, at time zero.
+fn first_cycle(
+    params: &StPlannerParams,
+    world: &World,
+    robot: RobotState,
+    goal: Goal,
+) -> swan_st_planner::PlannerOutput {
+    let mut state = PlannerState::default();
+    Planner::update(
+        params,
+        &mut state,
+        world.input(Time::ZERO, robot, Some(goal)),
+    )
+}
+
 /// 0.8 m before the wall on the door's axis, turned 43 degrees toward the wall above it: the
 /// body clears everything (by 0.17 m), but the covering circles reach the jamb and no forward
 /// arc of a car with a 0.95 m turning radius gets through.
@@ -917,12 +932,7 @@ fn stopped_at_a_door_at_an_angle_backs_out_and_goes_through() {
     let (x, y, yaw) = DOOR_START;
     let robot = robot_at(x, y, yaw, 0.0);
     // The situation: no forward plan from here is collision-free.
-    let mut state = PlannerState::default();
-    let out = Planner::update(
-        &params,
-        &mut state,
-        world.input(Time::ZERO, robot, Some(goal)),
-    );
+    let out = first_cycle(&params, &world, robot, goal);
     assert!(
         matches!(
             out.status.failure,
@@ -1133,12 +1143,7 @@ fn blocked_in_front_of_a_door_by_a_person_standing_in_it_backs_out_after_the_blo
     world.people = vec![person(4, 0.4, 0.0, 0.0, 0.0)];
     let goal = Goal::stop_at(DVec2::new(3.0, 0.0));
     let robot = robot_at(-1.6, 0.0, 0.0, 0.0);
-    let mut state = PlannerState::default();
-    let out = Planner::update(
-        &params,
-        &mut state,
-        world.input(Time::ZERO, robot, Some(goal)),
-    );
+    let out = first_cycle(&params, &world, robot, goal);
     // Around the person into a jamb, or into the person: it fails either way.
     assert!(
         matches!(out.status.failure, Some(FailureReason::InCollision { .. })),
