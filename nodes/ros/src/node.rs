@@ -380,14 +380,8 @@ impl Node {
                         }
                     },
                     _ = check.tick() => {
-                        let listed = sub.publisher_count();
-                        crate::rematch::renew(
-                            &mut rematch,
-                            listed,
-                            "the /clock subscription",
-                            &mut sub,
-                            &make,
-                        );
+                        let what = "the /clock subscription";
+                        crate::rematch::renew(&mut rematch, what, &mut sub, &make);
                     }
                 }
             }

@@ -42,16 +42,33 @@ impl Rematch {
     }
 }
 
-/// Makes `endpoint` anew with `make` when `watch` says so for `listed` peers, logging what
-/// happened (`what` names the endpoint, e.g. "the /odom subscription").
-pub fn renew<T, E: std::fmt::Display>(
+/// An endpoint whose peers the discovery database lists: the matched writers of a
+/// subscription, the matched readers of a publisher.
+pub trait Peers {
+    fn peers(&self) -> usize;
+}
+
+impl<M: swan_msgs::RosMessage> Peers for crate::Subscription<M> {
+    fn peers(&self) -> usize {
+        self.publisher_count()
+    }
+}
+
+impl<M: swan_msgs::RosMessage> Peers for crate::Publisher<M> {
+    fn peers(&self) -> usize {
+        self.subscription_count()
+    }
+}
+
+/// Makes `endpoint` anew with `make` when `watch` says so for the peers it lists now, logging
+/// what happened (`what` names the endpoint, e.g. "the /odom subscription").
+pub fn renew<T: Peers, E: std::fmt::Display>(
     watch: &mut Rematch,
-    listed: usize,
     what: &str,
     endpoint: &mut T,
     make: impl FnOnce() -> Result<T, E>,
 ) -> bool {
-    if !watch.due(listed) {
+    if !watch.due(endpoint.peers()) {
         return false;
     }
     match make() {
@@ -89,19 +106,36 @@ mod tests {
         assert!(!off.due(1), "disabled");
     }
 
+    /// An endpoint standing in for a DDS one: which one it is, and how many peers it lists.
+    #[derive(Debug, PartialEq)]
+    struct Fake {
+        id: u32,
+        peers: usize,
+    }
+
+    impl Peers for Fake {
+        fn peers(&self) -> usize {
+            self.peers
+        }
+    }
+
     #[test]
     fn renew_replaces_the_endpoint_only_when_due_and_made() {
         let mut watch = Rematch::new(true);
-        let mut endpoint = 1;
-        let ok = || Ok::<_, String>(2);
-        assert!(!renew(&mut watch, 1, "e", &mut endpoint, ok));
-        assert!(!renew(&mut watch, 0, "e", &mut endpoint, ok));
-        assert!(!renew(&mut watch, 1, "e", &mut endpoint, || Err(
+        let mut endpoint = Fake { id: 1, peers: 1 };
+        let ok = || Ok::<_, String>(Fake { id: 2, peers: 1 });
+        assert!(!renew(&mut watch, "e", &mut endpoint, ok));
+        endpoint.peers = 0;
+        assert!(!renew(&mut watch, "e", &mut endpoint, ok));
+        endpoint.peers = 1;
+        assert!(!renew(&mut watch, "e", &mut endpoint, || Err(
             "no".to_string()
         )));
-        assert_eq!(endpoint, 1, "a failed make keeps the old endpoint");
-        assert!(!renew(&mut watch, 0, "e", &mut endpoint, ok));
-        assert!(renew(&mut watch, 1, "e", &mut endpoint, ok));
-        assert_eq!(endpoint, 2);
+        assert_eq!(endpoint.id, 1, "a failed make keeps the old endpoint");
+        endpoint.peers = 0;
+        assert!(!renew(&mut watch, "e", &mut endpoint, ok));
+        endpoint.peers = 1;
+        assert!(renew(&mut watch, "e", &mut endpoint, ok));
+        assert_eq!(endpoint, Fake { id: 2, peers: 1 });
     }
 }

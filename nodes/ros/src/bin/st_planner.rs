@@ -1049,10 +1049,8 @@ fn main() -> anyhow::Result<()> {
             if let Some(s) = out.status {
                 status_pub.publish(s).await?;
             }
-            let listed = weights.publisher_count();
             if renew(
                 &mut rematch,
-                listed,
                 "the weights subscription",
                 &mut weights,
                 || node.subscription::<WeightsMsg>(weights_topic, Qos::reliable()),

@@ -237,15 +237,14 @@ fn main() -> anyhow::Result<()> {
                 // Wall time: with simulated time the clock stops with the link to the simulator.
                 _ = rematch_check.tick() => {
                     match &mut sender {
+                        // Two arms for the two publishers' types.
                         Sender::Scan(_, publisher) => {
-                            let n = publisher.subscription_count();
-                            renew(&mut rematch, n, "the writer", publisher, || {
+                            renew(&mut rematch, "the writer", publisher, || {
                                 node.publisher(&p.topic, qos)
                             });
                         }
                         Sender::Weights(_, _, publisher) => {
-                            let n = publisher.subscription_count();
-                            renew(&mut rematch, n, "the writer", publisher, || {
+                            renew(&mut rematch, "the writer", publisher, || {
                                 node.publisher(&p.topic, qos)
                             });
                         }

@@ -427,20 +427,16 @@ fn main() -> anyhow::Result<()> {
                 // Wall time: with simulated time the clock stops with the link to the simulator.
                 _ = rematch_check.tick() => {
                     let [w, sm, pm, o] = &mut rematch;
-                    let n = weights_pub.subscription_count();
-                    renew(w, n, "the weights writer", &mut weights_pub, || {
+                    renew(w, "the weights writer", &mut weights_pub, || {
                         node.publisher::<WeightsMsg>(weights_topic, Qos::reliable())
                     });
-                    let n = static_maps.publisher_count();
-                    renew(sm, n, "the static map subscription", &mut static_maps, || {
+                    renew(sm, "the static map subscription", &mut static_maps, || {
                         node.subscription::<OccupancyGrid>("weight_policy/static_map", map_qos)
                     });
-                    let n = people_maps.publisher_count();
-                    renew(pm, n, "the people map subscription", &mut people_maps, || {
+                    renew(pm, "the people map subscription", &mut people_maps, || {
                         node.subscription::<OccupancyGrid>("weight_policy/people_map", map_qos)
                     });
-                    let n = odom.publisher_count();
-                    renew(o, n, "the /odom subscription", &mut odom, || {
+                    renew(o, "the /odom subscription", &mut odom, || {
                         node.subscription::<Odometry>("odom", odom_qos)
                     });
                 }
