@@ -7,6 +7,7 @@ traj_tracker:
     odom_frame: odom
     base_frame: base_link
     lidar_timeout_s: 0.3
+    default_person_radius_m: 0.3
     log_interval_s: 2.0
     stats_interval_s: 10.0
     tracker:
@@ -61,6 +62,10 @@ traj_tracker:
         resume_delay_s: 0.5
         approach_slack_mps: 0.1
         approach_max_speed_mps: 0.3
+        people_slow_distance_m: 0.3
+        people_horizon_s: 0.5
+        people_max_speed_mps: 0.35
+        people_timeout_s: 0.5
         odom_timeout_s: 0.25
         trajectory_timeout_s: 2.0
         scan_timeout_s: 0.5

@@ -30,7 +30,7 @@ use swan_sim::sim::{EpisodeMetrics, EpisodeStatus, Event, RobotInput, Sim, SimPa
 use swan_st_planner::{Goal, PlanSource, Planner, PlannerInput, PlannerState, StPlannerParams};
 use swan_traj_tracker::TrajTrackerParams;
 use swan_traj_tracker::tracker::{
-    self, ObstaclePoints, Odometry, RawCommand, TrackerInput, TrackerState,
+    self, ObstaclePoints, Odometry, PeopleInput, RawCommand, TrackerInput, TrackerState,
 };
 
 use crate::dwa::{self, DwaInput, DwaParams, DwaWeights};
@@ -213,6 +213,8 @@ pub struct Episode {
     odom: Odometry,
     goal_odom: DVec2,
     people: Vec<Person>,
+    /// When `people` were perceived (the last scan cycle).
+    people_stamp: Time,
     obstacles: ObstaclePoints,
     command: RobotInput,
     pending_trajectory: Option<PolyTrajectory>,
@@ -310,6 +312,7 @@ impl Episode {
             },
             goal_odom,
             people: Vec::new(),
+            people_stamp: state.time,
             obstacles: ObstaclePoints {
                 stamp: state.time,
                 points_m: Vec::new(),
@@ -473,6 +476,10 @@ impl Episode {
                 odom: Some(self.odom),
                 trajectory: self.pending_trajectory.take(),
                 obstacles: Some(&self.obstacles),
+                people: Some(PeopleInput {
+                    stamp: self.people_stamp,
+                    people: &self.people,
+                }),
             };
             let o = tracker::update(&p.tracker, tracker, input);
             self.stats.tracker_interventions += o.interventions.len() as u64;
@@ -533,6 +540,7 @@ impl Episode {
                 self.people = swan_leg_tracker::update(&p.legs, legs, &raw).people;
             }
         }
+        self.people_stamp = now;
         let inputs: Vec<ScanInput<'_>> = scans
             .iter()
             .filter_map(|(i, ls)| {

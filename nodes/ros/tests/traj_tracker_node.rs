@@ -1,7 +1,8 @@
 //! `traj_tracker` over DDS against `headless_sim`: it follows a straight trajectory, stops for
 //! a wall before touching it, stops at a trajectory's end and when the trajectory goes stale,
 //! publishes `/cmd_vel` at its rate in sim time, drives forward on the front lidar alone but
-//! does not back out without the rear one, and never moves on NaN odometry. Each case
+//! does not back out without the rear one, slows for a person on `/people` walking close
+//! beside it, and never moves on NaN odometry. Each case
 //! runs in its own network namespace (see `support`).
 //!
 //! The scene is an empty hall written by the test: the robot starts at the origin facing +x,
@@ -39,6 +40,11 @@ const CASES: &[Case] = &[
     Case {
         name: "drives_without_the_rear_lidar_but_does_not_back_out_stops_on_an_empty_trajectory_and_not_without_the_front",
         run: lidar_coverage_and_empty_trajectory,
+        needs_python: false,
+    },
+    Case {
+        name: "slows_to_the_people_limit_for_a_person_on_people_and_speeds_up_when_they_go",
+        run: people_limit,
         needs_python: false,
     },
     Case {
@@ -429,6 +435,106 @@ fn follows_and_stops_before_wall() -> CaseResult {
             Some(l) => println!("{l}"),
             None => return Err(format!("no summary at exit\n{}", tracker.report())),
         }
+        let s = sim.interrupt()?;
+        expect_success(&mut sim, s)
+    });
+    rt.shutdown_timeout(Duration::from_secs(2));
+    result
+}
+
+/// A person on `/people` walking beside the robot, 0.2 m from its side: the speed falls to
+/// the people limit; once `/people` is empty, the plan's speed comes back.
+fn people_limit() -> CaseResult {
+    let rt = runtime()?;
+    let result = rt.block_on(async {
+        let mut probe = Probe::new("/odom")?;
+        let people_pub = probe
+            .node
+            .publisher::<swan_msgs::people_msgs::People>("/people", Qos::reliable())
+            .map_err(|e| e.to_string())?;
+        let mut sim = start_sim()?;
+        let mut tracker = start_tracker(&[])?;
+        let start = probe.first_pose(&mut [&mut sim, &mut tracker]).await?;
+        let traj = straight(&start, 0.8, 30.0, 0.5)?;
+        probe
+            .drive_until(
+                Some(&traj),
+                Duration::from_secs(30),
+                &mut [&mut sim, &mut tracker],
+                |p| p.last().is_some_and(|s| s.speed_mps > 0.75),
+                "cruise at 0.8 m/s",
+            )
+            .await?;
+        let limit = swan_traj_tracker::TrajTrackerParams::default()
+            .safety
+            .people_max_speed_mps;
+        // Phases: 0 with the person beside (until slow for 1 s of sim time), 1 without.
+        let mut phase = 0;
+        let mut slow_since: Option<Time> = None;
+        let mut people_from: Option<Time> = None;
+        let deadline = tokio::time::Instant::now() + Duration::from_secs(60);
+        let mut next_pub = tokio::time::Instant::now();
+        loop {
+            probe.pump()?;
+            let s = probe.last().ok_or("no odometry")?;
+            if tokio::time::Instant::now() >= next_pub {
+                probe.publish(&traj).await?;
+                let people = if phase == 0 {
+                    vec![swan_common::Person {
+                        id: 1,
+                        position_m: swan_common::DVec2::new(s.pose.x_m + 0.4, s.pose.y_m - 0.85),
+                        velocity_mps: swan_common::DVec2::new(s.speed_mps, 0.0),
+                        radius_m: 0.3,
+                        reliability: 1.0,
+                    }]
+                } else {
+                    Vec::new()
+                };
+                people_pub
+                    .publish(convert::people_to_msg(s.stamp, "odom", &people))
+                    .await
+                    .map_err(|e| e.to_string())?;
+                people_from.get_or_insert(s.stamp);
+                next_pub += Duration::from_millis(50);
+            }
+            if phase == 0 {
+                if s.speed_mps <= limit + 0.05 {
+                    let since = *slow_since.get_or_insert(s.stamp);
+                    if s.stamp.secs_since(since) >= 1.0 {
+                        let from = people_from.ok_or("no people sent")?;
+                        let took = since.secs_since(from);
+                        println!(
+                            "slowed from 0.8 to {:.2} m/s in {took:.2} s of sim time",
+                            s.speed_mps
+                        );
+                        // 0.45 m/s at 2.5 m/s^2 is 0.18 s, plus the base's lag and the DDS hop.
+                        if took > 1.0 {
+                            return Err(format!(
+                                "slowed only after {took:.2} s\n{}",
+                                tracker.report()
+                            ));
+                        }
+                        phase = 1;
+                    }
+                } else {
+                    slow_since = None;
+                }
+            } else if s.speed_mps > 0.75 {
+                break;
+            }
+            if tokio::time::Instant::now() > deadline {
+                return Err(format!(
+                    "phase {phase} not done; last odometry {s:?}\n{}",
+                    tracker.report()
+                ));
+            }
+            tokio::time::sleep(Duration::from_millis(10)).await;
+        }
+        if !probe.collisions.is_empty() {
+            return Err(format!("collisions {:?}", probe.collisions));
+        }
+        let s = tracker.interrupt()?;
+        expect_success(&mut tracker, s)?;
         let s = sim.interrupt()?;
         expect_success(&mut sim, s)
     });

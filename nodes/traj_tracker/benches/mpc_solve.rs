@@ -148,6 +148,7 @@ fn bench(c: &mut Criterion) {
                 }),
                 trajectory: send.then(|| traj.clone()),
                 obstacles: Some(&obs),
+                people: None,
             },
         );
         assert!(

@@ -39,6 +39,7 @@ pub use mpc::{Mpc, MpcError, MpcSolution, SolveStatus};
 pub use params::{DriveModel, TrajTrackerParams};
 pub use reference::RefPoint;
 pub use tracker::{
-    CmdVel, Counters, Intervention, Mode, ObstaclePoints, Odometry, RawCommand, Rejection,
-    TrackerDebug, TrackerInput, TrackerOutput, TrackerState, TrackingErrors, update,
+    CmdVel, Counters, Intervention, Mode, ObstaclePoints, Odometry, PeopleInput, PeopleLimit,
+    RawCommand, Rejection, TrackerDebug, TrackerInput, TrackerOutput, TrackerState, TrackingErrors,
+    update,
 };

@@ -199,6 +199,18 @@ pub struct SafetyParams {
     /// Speed limit while approaching; the near-field cone is off then (the swept zone along
     /// the commanded arc still holds), m/s.
     pub approach_max_speed_mps: f64,
+    /// People speed limit: a tracked person predicted (constant velocity, over
+    /// `people_horizon_s`) to come closer to the footprint than this caps the speed at
+    /// `people_max_speed_mps`, m (0 disables the limit).
+    pub people_slow_distance_m: f64,
+    /// How far ahead each person's motion is predicted for the people speed limit, s.
+    pub people_horizon_s: f64,
+    /// The speed a person that close allows; below the evaluation's v_safe (0.4 m/s) with room
+    /// for the base's lag behind a falling command, m/s.
+    pub people_max_speed_mps: f64,
+    /// People older than this no longer limit the speed (the stop zone on the scans still
+    /// covers them), s.
+    pub people_timeout_s: f64,
     /// Odometry older than this brakes the robot, s.
     pub odom_timeout_s: f64,
     /// A trajectory received longer ago than this brakes the robot, s.
@@ -243,6 +255,10 @@ impl Default for SafetyParams {
             resume_delay_s: 0.5,
             approach_slack_mps: 0.1,
             approach_max_speed_mps: 0.3,
+            people_slow_distance_m: 0.3,
+            people_horizon_s: 0.5,
+            people_max_speed_mps: 0.35,
+            people_timeout_s: 0.5,
             odom_timeout_s: 0.25,
             trajectory_timeout_s: 2.0,
             scan_timeout_s: 0.5,
@@ -414,6 +430,20 @@ impl NodeParams for TrajTrackerParams {
             0.0,
             5.0,
         )?;
+        check_range(
+            "safety.people_slow_distance_m",
+            s.people_slow_distance_m,
+            0.0,
+            5.0,
+        )?;
+        check_range("safety.people_horizon_s", s.people_horizon_s, 0.0, 5.0)?;
+        check_range(
+            "safety.people_max_speed_mps",
+            s.people_max_speed_mps,
+            0.0,
+            5.0,
+        )?;
+        check_range("safety.people_timeout_s", s.people_timeout_s, 1e-3, 10.0)?;
         check_range("safety.odom_timeout_s", s.odom_timeout_s, 1e-3, 10.0)?;
         check_range(
             "safety.trajectory_timeout_s",

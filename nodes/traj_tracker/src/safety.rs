@@ -12,7 +12,7 @@
 //! speed whose zone is clear, for the tracker's approach after a stop.
 
 use crate::params::SafetyParams;
-use swan_common::{DVec2, Footprint, Pose2};
+use swan_common::{DVec2, Footprint, Person, Pose2};
 
 /// Spacing of the poses along the swept path, m. Far below the footprint's length, so the
 /// union of rectangles has no gaps an obstacle point could fall through.
@@ -227,6 +227,35 @@ pub fn clear_speed_mps(
     lo
 }
 
+/// Samples per person along the people speed limit's horizon (its two ends included).
+const PEOPLE_SAMPLES: usize = 6;
+
+/// The person the people speed limit applies for, if any: the one whose body, walking on at
+/// its tracked velocity over `people_horizon_s`, comes nearest the footprint at `pose`
+/// while nearer than `people_slow_distance_m`; with that smallest clearance, m.
+///
+/// The robot is held where it is: its own motion is the stop zone's business, and a person
+/// walking into a robot that slows down is what this limit is for.
+pub fn people_limit(params: &SafetyParams, pose: &Pose2, people: &[Person]) -> Option<(u64, f64)> {
+    if params.people_slow_distance_m <= 0.0 {
+        return None;
+    }
+    let mut nearest: Option<(u64, f64)> = None;
+    for q in people {
+        for k in 0..PEOPLE_SAMPLES {
+            let t = params.people_horizon_s * k as f64 / (PEOPLE_SAMPLES - 1) as f64;
+            let at = pose.inverse_transform_point(q.position_m + q.velocity_mps * t);
+            let clearance = params.footprint.signed_distance(at) - q.radius_m;
+            if clearance < params.people_slow_distance_m
+                && nearest.is_none_or(|(_, c)| clearance < c)
+            {
+                nearest = Some((q.id, clearance));
+            }
+        }
+    }
+    nearest
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -393,5 +422,41 @@ mod tests {
                 prop_assert!(check(&p, &forward(v + 1e-2 + dv, 0.0), 0.0, &pt).is_some());
             }
         }
+    }
+
+    fn person(id: u64, x: f64, y: f64, vx: f64, vy: f64) -> Person {
+        Person {
+            id,
+            position_m: DVec2::new(x, y),
+            velocity_mps: DVec2::new(vx, vy),
+            radius_m: 0.3,
+            reliability: 1.0,
+        }
+    }
+
+    #[test]
+    fn people_limit_takes_the_nearest_predicted_clearance_within_the_distance() {
+        let p = SafetyParams::default();
+        let pose = Pose2::new(1.0, 2.0, std::f64::consts::FRAC_PI_2);
+        // In base_link: 0.4 m ahead, 1.0 m to the left (world -x of a robot facing +y).
+        let beside = |vx: f64, vy: f64| person(3, 1.0 - 1.0, 2.4, vx, vy);
+        // Standing: 1.0 - 0.35 - 0.3 = 0.35 m, outside 0.3 m.
+        assert_eq!(people_limit(&p, &pose, &[beside(0.0, 0.0)]), None);
+        // Walking towards the robot's side at 0.5 m/s: 0.25 m closer at the horizon's end.
+        let (id, c) = people_limit(&p, &pose, &[beside(0.5, 0.0)]).expect("closing in");
+        assert_eq!(id, 3);
+        assert!((c - 0.1).abs() < 1e-9, "{c}");
+        // Walking away.
+        assert_eq!(people_limit(&p, &pose, &[beside(-0.5, 0.0)]), None);
+        // The nearer of two; one already touching counts with its overlap.
+        let touching = person(9, 1.5, 2.4, 0.0, 0.0);
+        let (id, c) = people_limit(&p, &pose, &[beside(0.5, 0.0), touching.clone()]).expect("two");
+        assert_eq!(id, 9);
+        assert!((c - (0.5 - 0.35 - 0.3)).abs() < 1e-9, "{c}");
+        let off = SafetyParams {
+            people_slow_distance_m: 0.0,
+            ..p
+        };
+        assert_eq!(people_limit(&off, &pose, &[touching]), None);
     }
 }

@@ -11,7 +11,7 @@ use crate::mpc::{Mpc, MpcError, SolveStatus};
 use crate::params::{DriveModel, TrajTrackerParams};
 use crate::reference::{self, RefPoint};
 use crate::safety::{self, ZoneMotion};
-use swan_common::{DVec2, PolyTrajectory, Pose2, Time, wrap_angle};
+use swan_common::{DVec2, Person, PolyTrajectory, Pose2, Time, wrap_angle};
 
 /// Odometry as the tracker needs it (the content of `nav_msgs/Odometry`, `odom` frame).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -46,6 +46,26 @@ pub struct TrackerInput<'a> {
     /// A new trajectory; it replaces the current one from this cycle on.
     pub trajectory: Option<PolyTrajectory>,
     pub obstacles: Option<&'a ObstaclePoints>,
+    /// Tracked people (`/people`), for the people speed limit.
+    pub people: Option<PeopleInput<'a>>,
+}
+
+/// Tracked people at `stamp`, positions and velocities in the trajectory's frame.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PeopleInput<'a> {
+    pub stamp: Time,
+    pub people: &'a [Person],
+}
+
+/// The people speed limit in force this cycle.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PeopleLimit {
+    /// The person nearest the footprint over the prediction horizon.
+    pub person_id: u64,
+    /// Its smallest predicted clearance from the footprint, m (negative: overlap).
+    pub clearance_m: f64,
+    /// The speed limit, m/s.
+    pub cap_mps: f64,
 }
 
 /// The `/cmd_vel` twist.
@@ -170,6 +190,10 @@ pub enum Rejection {
     ObstaclesNonFinite {
         index: usize,
     },
+    /// A person's position, velocity or radius was not finite; the whole set was dropped.
+    PeopleNonFinite {
+        index: usize,
+    },
 }
 
 /// How often each intervention began (a run of consecutive cycles counts once), and how
@@ -192,6 +216,9 @@ pub struct Counters {
     pub rejected_odometry: u64,
     pub rejected_trajectories: u64,
     pub rejected_obstacles: u64,
+    pub rejected_people: u64,
+    /// Cycles in which the people speed limit lowered the command.
+    pub people_limited_cycles: u64,
     /// Times the reference time was moved back to the closest point.
     pub reanchors: u64,
     /// MPC solves attempted.
@@ -252,6 +279,8 @@ pub struct TrackerDebug {
     pub zone_length_m: Option<f64>,
     /// While approaching after an obstacle stop: the speed the command was capped to, m/s.
     pub approach_speed_mps: Option<f64>,
+    /// The people speed limit, when a person is that close.
+    pub people_limit: Option<PeopleLimit>,
 }
 
 /// One cycle's result.
@@ -289,6 +318,7 @@ pub struct TrackerState {
     active: Option<Active>,
     odom: Option<Odometry>,
     obstacles: Option<ObstaclePoints>,
+    people: Option<(Time, Vec<Person>)>,
     last_now: Option<Time>,
     /// The command sent last cycle (speed, turn) and when.
     cmd_speed_mps: f64,
@@ -468,6 +498,7 @@ pub fn update(
         state.active = None;
         state.odom = None;
         state.obstacles = None;
+        state.people = None;
         state.prev = None;
         state.obstacle_seen = None;
         tau = period;
@@ -538,6 +569,28 @@ pub fn update(
             held.points_m.clear();
             held.points_m.extend_from_slice(&obs.points_m);
             held.covers_behind = obs.covers_behind;
+        }
+    }
+
+    if let Some(pin) = input.people {
+        let ahead_s = secs(pin.stamp, now);
+        let bad = pin.people.iter().position(|q| {
+            !(q.position_m.is_finite() && q.velocity_mps.is_finite() && q.radius_m.is_finite())
+        });
+        if let Some(index) = bad {
+            state.counters.rejected_people += 1;
+            rejections.push(Rejection::PeopleNonFinite { index });
+        } else if ahead_s > params.safety.max_future_stamp_s {
+            state.counters.rejected_people += 1;
+            rejections.push(Rejection::FutureStamp {
+                what: "people",
+                ahead_s,
+            });
+        } else {
+            let held = state.people.get_or_insert_with(|| (pin.stamp, Vec::new()));
+            held.0 = pin.stamp;
+            held.1.clear();
+            held.1.extend_from_slice(pin.people);
         }
     }
 
@@ -759,6 +812,31 @@ pub fn update(
                 reference_speed_mps: reference_speed,
                 command_speed_mps: cmd.0,
             }),
+        }
+    }
+
+    // --- People speed limit: slow, within the braking rate, while someone is about to be
+    // that close, so that a person walking into the robot meets it at a walking pace.
+    if let (Some((v, turn)), Some((stamp, people)), Some(o)) =
+        (desired.as_mut(), state.people.as_ref(), state.odom)
+        && secs(now, *stamp) <= s.people_timeout_s
+        && let Some((person_id, clearance_m)) = safety::people_limit(s, &o.pose, people)
+    {
+        let cap = s.people_max_speed_mps;
+        debug.people_limit = Some(PeopleLimit {
+            person_id,
+            clearance_m,
+            cap_mps: cap,
+        });
+        let decel = s.brake_decel_mps2.max(params.limits.max_decel_mps2);
+        let allowed = cap.max(state.cmd_speed_mps.abs() - decel * tau);
+        if v.abs() > allowed {
+            let scale = allowed / v.abs();
+            *v *= scale;
+            if params.drive == DriveModel::DiffDrive {
+                *turn *= scale;
+            }
+            state.counters.people_limited_cycles += 1;
         }
     }
 

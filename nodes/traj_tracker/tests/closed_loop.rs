@@ -249,6 +249,7 @@ fn handover_to_a_shifted_trajectory_keeps_commands_continuous() {
                 }),
                 trajectory: traj,
                 obstacles: Some(&obs),
+                people: None,
             },
         );
         if let RawCommand::CarLike {

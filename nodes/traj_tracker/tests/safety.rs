@@ -6,10 +6,10 @@ mod common;
 
 use common::plant_for;
 use proptest::prelude::*;
-use swan_common::{DVec2, PolyTrajectory, Pose2, Time};
+use swan_common::{DVec2, Person, PolyTrajectory, Pose2, Time};
 use swan_sim::robot::{self, Command, RobotState};
 use swan_traj_tracker::{
-    Intervention, Mode, ObstaclePoints, Odometry, RawCommand, Rejection, TrackerInput,
+    Intervention, Mode, ObstaclePoints, Odometry, PeopleInput, RawCommand, Rejection, TrackerInput,
     TrackerOutput, TrackerState, TrajTrackerParams, scenarios, update,
 };
 
@@ -18,6 +18,7 @@ struct Feed {
     odom: Option<Odometry>,
     trajectory: Option<PolyTrajectory>,
     obstacles: Option<ObstaclePoints>,
+    people: Option<(Time, Vec<Person>)>,
 }
 
 struct Trace {
@@ -64,6 +65,7 @@ fn drive(
                 points_m: Vec::new(),
                 covers_behind: true,
             }),
+            people: None,
         };
         tweak(i, t, &mut feed);
         let out = update(
@@ -74,6 +76,10 @@ fn drive(
                 odom: feed.odom,
                 trajectory: feed.trajectory,
                 obstacles: feed.obstacles.as_ref(),
+                people: feed.people.as_ref().map(|(stamp, people)| PeopleInput {
+                    stamp: *stamp,
+                    people,
+                }),
             },
         );
         let cmd = match out.raw {
@@ -248,6 +254,7 @@ fn qp_failure_brakes_the_robot() {
                 }),
                 trajectory: (i % 25 == 0).then(|| traj.clone()),
                 obstacles: Some(&obs),
+                people: None,
             },
         );
         if i >= 50 {
@@ -438,6 +445,7 @@ fn back_out(params: &TrajTrackerParams, cycles: usize, behind: impl Fn(usize) ->
                 }),
                 trajectory: (i % 25 == 0).then(|| traj.clone()),
                 obstacles: Some(&obs),
+                people: None,
             },
         );
         let cmd = match out.raw {
@@ -667,4 +675,143 @@ fn regression_extreme_stamps_do_not_panic() {
     assert!(tr.outputs.iter().all(|o| speed_of(o).is_finite()));
     assert!(tr.outputs[8].rejections.is_empty());
     assert!(matches!(tr.outputs[9].mode, Mode::Arrived | Mode::Tracking));
+}
+
+/// A person beside the robot's front axle at `lateral_m` to its right, walking with the robot
+/// at 1 m/s and towards (positive `closing_mps`) or away from its side.
+fn person_beside(feed: &Feed, now: Time, lateral_m: f64, closing_mps: f64) -> (Time, Vec<Person>) {
+    let pose = feed.odom.expect("odometry").pose;
+    let person = Person {
+        id: 7,
+        position_m: DVec2::new(pose.x_m + 0.4, pose.y_m - lateral_m),
+        velocity_mps: DVec2::new(1.0, closing_mps),
+        radius_m: 0.3,
+        reliability: 1.0,
+    };
+    (now, vec![person])
+}
+
+const PERSON_FROM_CYCLE: usize = 25;
+
+#[test]
+fn a_person_closing_in_slows_the_robot_to_the_people_limit_within_the_brake_rate() {
+    let params = TrajTrackerParams::default();
+    let s = &params.safety;
+    // 0.95 m from base_link: 0.3 m between body and footprint, closing at 0.2 m/s.
+    let tr = drive(&params, 150, |i, t, f| {
+        if i >= PERSON_FROM_CYCLE {
+            f.people = Some(person_beside(f, Time::from_secs_f64(t), 0.95, 0.2));
+        }
+    });
+    let dt = params.period_s();
+    let decel = s.brake_decel_mps2.max(params.limits.max_decel_mps2);
+    for (i, o) in tr.outputs.iter().enumerate() {
+        assert_eq!(o.mode, Mode::Tracking, "cycle {i}: a limit, not a stop");
+        assert!(
+            o.interventions.is_empty(),
+            "cycle {i}: {:?}",
+            o.interventions
+        );
+        if i < PERSON_FROM_CYCLE {
+            assert!(o.debug.people_limit.is_none());
+            continue;
+        }
+        let limit = o.debug.people_limit.expect("the person is that close");
+        assert_eq!(limit.person_id, 7);
+        assert!(limit.clearance_m < s.people_slow_distance_m);
+        let before = speed_of(&tr.outputs[i - 1]);
+        assert!(
+            speed_of(o) >= before - decel * dt - 1e-9,
+            "cycle {i}: {before} -> {} faster than the brake rate",
+            speed_of(o)
+        );
+    }
+    // From 1 m/s at the brake rate it takes 0.26 s; then it holds at the limit.
+    let settled = PERSON_FROM_CYCLE + 20;
+    for (i, o) in tr.outputs.iter().enumerate().skip(settled) {
+        assert!(
+            speed_of(o) <= s.people_max_speed_mps + 1e-9,
+            "cycle {i}: {} above the people limit",
+            speed_of(o)
+        );
+    }
+    let last = tr.robots.last().expect("robot").speed_mps;
+    assert!(
+        last > 0.5 * s.people_max_speed_mps,
+        "the robot still moves, slowly: {last}"
+    );
+    assert!(tr.state.counters.people_limited_cycles > 0);
+}
+
+#[test]
+fn people_walking_away_stale_people_or_a_disabled_limit_leave_the_speed_alone() {
+    let params = TrajTrackerParams::default();
+    let cruise = |tr: &Trace| {
+        tr.outputs
+            .iter()
+            .skip(PERSON_FROM_CYCLE)
+            .all(|o| o.debug.people_limit.is_none() && speed_of(o) > 0.9)
+    };
+    // 1.3 m off and walking away: 0.65 m and more from the footprint.
+    let away = drive(&params, 100, |i, t, f| {
+        if i >= PERSON_FROM_CYCLE {
+            f.people = Some(person_beside(f, Time::from_secs_f64(t), 1.3, -0.5));
+        }
+    });
+    assert!(cruise(&away));
+
+    // Close, but the limit switched off.
+    let mut off = params.clone();
+    off.safety.people_slow_distance_m = 0.0;
+    let disabled = drive(&off, 100, |i, t, f| {
+        if i >= PERSON_FROM_CYCLE {
+            f.people = Some(person_beside(f, Time::from_secs_f64(t), 0.8, 0.2));
+        }
+    });
+    assert!(cruise(&disabled));
+
+    // Close, given once: it limits while fresh, then the speed comes back.
+    let timeout = params.safety.people_timeout_s;
+    let once = drive(&params, 150, |i, t, f| {
+        if i == PERSON_FROM_CYCLE {
+            f.people = Some(person_beside(f, Time::from_secs_f64(t), 0.8, 0.2));
+        }
+    });
+    let dt = params.period_s();
+    let stale_from = PERSON_FROM_CYCLE + (timeout / dt).ceil() as usize + 1;
+    assert!(once.outputs[PERSON_FROM_CYCLE].debug.people_limit.is_some());
+    assert!(
+        once.outputs[stale_from..]
+            .iter()
+            .all(|o| o.debug.people_limit.is_none())
+    );
+    assert!(speed_of(once.outputs.last().expect("output")) > 0.9);
+}
+
+#[test]
+fn non_finite_or_future_people_are_rejected_and_counted() {
+    let params = TrajTrackerParams::default();
+    let tr = drive(&params, 60, |i, t, f| {
+        let now = Time::from_secs_f64(t);
+        if i == 10 {
+            let (stamp, mut people) = person_beside(f, now, 0.8, 0.2);
+            people[0].velocity_mps.y = f64::NAN;
+            f.people = Some((stamp, people));
+        } else if i == 20 {
+            let (_, people) = person_beside(f, now, 0.8, 0.2);
+            f.people = Some((Time::from_secs_f64(t + 1.0), people));
+        }
+    });
+    assert_eq!(tr.state.counters.rejected_people, 2);
+    assert!(
+        tr.outputs[10]
+            .rejections
+            .contains(&Rejection::PeopleNonFinite { index: 0 })
+    );
+    assert!(matches!(
+        tr.outputs[20].rejections.as_slice(),
+        [Rejection::FutureStamp { what: "people", .. }]
+    ));
+    assert!(tr.outputs.iter().all(|o| o.debug.people_limit.is_none()));
+    assert!(tr.outputs.iter().all(|o| o.mode == Mode::Tracking));
 }

@@ -16,6 +16,11 @@
 //! robot that drives forward, only its back-out; a dead front lidar leaves the core without
 //! fresh obstacle points and it brakes after `tracker.safety.scan_timeout_s`.
 //!
+//! People: `/people` (people_msgs/People, in the odometry frame) feeds the core's people speed
+//! limit (slow to `tracker.safety.people_max_speed_mps` while a tracked person is about to be
+//! within `tracker.safety.people_slow_distance_m` of the footprint). Without people the
+//! tracker drives as before; the stop zone on the scans does not depend on them.
+//!
 //! `traj_tracker --ros-args --params-file params/traj_tracker.yaml -p use_sim_time:=true`
 
 use std::collections::HashMap;
@@ -27,13 +32,14 @@ use swan_common::params::{NodeParams, Violation, check_range};
 use swan_common::{DVec2, Pose2, Time};
 use swan_msgs::geometry_msgs::{PoseStamped, Twist};
 use swan_msgs::nav_msgs::Odometry as OdometryMsg;
+use swan_msgs::people_msgs::People;
 use swan_msgs::sensor_msgs::LaserScan;
 use swan_msgs::swan_msgs::PolyTrajectory as TrajectoryMsg;
 use swan_ros::{Qos, TfListener, convert};
 use swan_traj_tracker::coverage::{self, Coverage};
 use swan_traj_tracker::{
-    Intervention, Mode, ObstaclePoints, Odometry, Rejection, TrackerInput, TrackerState,
-    TrajTrackerParams, update,
+    Intervention, Mode, ObstaclePoints, Odometry, PeopleInput, Rejection, TrackerInput,
+    TrackerState, TrajTrackerParams, update,
 };
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -46,6 +52,8 @@ struct TrajTrackerNodeParams {
     /// A lidar whose last scan is older than this (ROS time) is left out of the merged
     /// obstacle set, s. At most `tracker.safety.scan_timeout_s`.
     lidar_timeout_s: f64,
+    /// Body radius of a person whose `/people` entry has no `radius_m` tag, m.
+    default_person_radius_m: f64,
     /// Shortest wall-clock interval between two warnings of the same kind, s.
     log_interval_s: f64,
     /// Wall-clock interval of the summary line (counters, cycle times), s; 0 disables it.
@@ -60,6 +68,7 @@ impl Default for TrajTrackerNodeParams {
             odom_frame: "odom".into(),
             base_frame: "base_link".into(),
             lidar_timeout_s: 0.3,
+            default_person_radius_m: 0.3,
             log_interval_s: 2.0,
             stats_interval_s: 10.0,
             tracker: TrajTrackerParams::default(),
@@ -86,6 +95,12 @@ impl NodeParams for TrajTrackerNodeParams {
             self.lidar_timeout_s,
             1e-3,
             self.tracker.safety.scan_timeout_s,
+        )?;
+        check_range(
+            "default_person_radius_m",
+            self.default_person_radius_m,
+            0.01,
+            2.0,
         )?;
         check_range("log_interval_s", self.log_interval_s, 0.0, 3600.0)?;
         check_range("stats_interval_s", self.stats_interval_s, 0.0, 86_400.0)?;
@@ -220,6 +235,7 @@ fn rejection_key(r: &Rejection) -> &'static str {
         Rejection::FutureStamp { .. } => "rejected_future_stamp",
         Rejection::Trajectory { .. } => "rejected_trajectory",
         Rejection::ObstaclesNonFinite { .. } => "rejected_obstacles",
+        Rejection::PeopleNonFinite { .. } => "rejected_people",
     }
 }
 
@@ -247,6 +263,9 @@ struct EdgeCounters {
     scans_malformed: u64,
     scans_without_transform: u64,
     uncovered_cycles: u64,
+    people_wrong_frame: u64,
+    people_dropped: u64,
+    people_restamped: u64,
 }
 
 /// The next sample of `sub` already received, if any. A sample that cannot be decoded is
@@ -286,6 +305,8 @@ fn main() -> anyhow::Result<()> {
             node.subscription::<LaserScan>("scan_front", Qos::sensor_data())?,
             node.subscription::<LaserScan>("scan_rear", Qos::sensor_data())?,
         ];
+        let people_sub = node.subscription::<People>("people", Qos::reliable())?;
+        let mut people_held: Vec<swan_common::Person> = Vec::new();
         let cmd_pub = node.publisher::<Twist>("cmd_vel", Qos::reliable())?;
         let ref_pub = node.publisher::<PoseStamped>("traj_tracker/reference", Qos::reliable())?;
         let tf = TfListener::new(&node, 2.0)?;
@@ -447,8 +468,39 @@ fn main() -> anyhow::Result<()> {
                 }
             }
 
+            // People: the newest message in the odometry frame.
+            let mut people = None;
+            while let Some(msg) = next_sample(&people_sub, &mut logs, &mut edge.undecodable) {
+                let (stamp, frame, list, dropped) = convert::people_from_msg(&msg, p.default_person_radius_m);
+                if frame != p.odom_frame {
+                    edge.people_wrong_frame += 1;
+                    logs.warn("people_frame", || format!(
+                        "ignored /people in frame `{frame}` (expected `{}`); {} so far", p.odom_frame, edge.people_wrong_frame));
+                    continue;
+                }
+                if dropped > 0 {
+                    edge.people_dropped += dropped as u64;
+                    logs.warn("people_dropped", || format!(
+                        "dropped {dropped} people holding NaN or infinity; {} so far", edge.people_dropped));
+                }
+                // A clock that disagrees with the tracker's (an unstamped or replayed message)
+                // must not switch the limit off: such people count from their arrival.
+                let age = now.secs_since(stamp);
+                let stamp = if (-tp.safety.max_future_stamp_s..=tp.safety.people_timeout_s).contains(&age) {
+                    stamp
+                } else {
+                    edge.people_restamped += 1;
+                    logs.warn("people_stamp", || format!(
+                        "/people stamp is {age:.2} s from now: using its arrival time; {} so far", edge.people_restamped));
+                    now
+                };
+                people_held = list;
+                people = Some(stamp);
+            }
+            let people = people.map(|stamp| PeopleInput { stamp, people: &people_held });
+
             let t0 = Instant::now();
-            let out = update(&tp, &mut state, TrackerInput { now, odom, trajectory, obstacles });
+            let out = update(&tp, &mut state, TrackerInput { now, odom, trajectory, obstacles, people });
             let update_us = t0.elapsed().as_micros().min(u128::from(u32::MAX)) as u32;
 
             let mut twist = Twist::default();

@@ -123,6 +123,7 @@ pub fn run_with_odometry(
             }),
             trajectory: send.then(|| traj.clone()),
             obstacles: Some(&obs),
+            people: None,
         };
         let o = tracker::update(params, &mut st, input);
         let p = odom_pose.position();
