@@ -244,7 +244,7 @@ pub fn people_limit(params: &SafetyParams, pose: &Pose2, people: &[Person]) -> O
     for q in people {
         for k in 0..PEOPLE_SAMPLES {
             let t = params.people_horizon_s * k as f64 / (PEOPLE_SAMPLES - 1) as f64;
-            let at = pose.inverse_transform_point(q.position_m + q.velocity_mps * t);
+            let at = pose.inverse_transform_point(q.predict(t));
             let clearance = params.footprint.signed_distance(at) - q.radius_m;
             if clearance < params.people_slow_distance_m
                 && nearest.is_none_or(|(_, c)| clearance < c)

@@ -190,7 +190,8 @@ pub enum Rejection {
     ObstaclesNonFinite {
         index: usize,
     },
-    /// A person's position, velocity or radius was not finite; the whole set was dropped.
+    /// A person held a non-finite number (position, velocity, radius, reliability); the whole
+    /// set was dropped.
     PeopleNonFinite {
         index: usize,
     },
@@ -413,12 +414,8 @@ fn check_odometry(
             });
         }
     }
-    let ahead_s = secs(o.stamp, now);
-    if ahead_s > s.max_future_stamp_s {
-        return Err(Rejection::FutureStamp {
-            what: "odometry",
-            ahead_s,
-        });
+    if let Some(r) = future_stamp("odometry", o.stamp, now, s.max_future_stamp_s) {
+        return Err(r);
     }
     if let Some(h) = held
         && o.stamp < h.stamp
@@ -468,6 +465,12 @@ fn extrapolate(pose: &Pose2, v: f64, w: f64, dt: f64) -> Pose2 {
         pose.y_m + v * dt * mid.sin(),
         wrap_angle(th + dth),
     )
+}
+
+/// The rejection of an input stamped more than `max_ahead_s` after `now`, if it is.
+fn future_stamp(what: &'static str, stamp: Time, now: Time, max_ahead_s: f64) -> Option<Rejection> {
+    let ahead_s = secs(stamp, now);
+    (ahead_s > max_ahead_s).then_some(Rejection::FutureStamp { what, ahead_s })
 }
 
 /// Advances the tracker by one cycle.
@@ -552,17 +555,14 @@ pub fn update(
             }
         }
     }
+    let max_ahead_s = params.safety.max_future_stamp_s;
     if let Some(obs) = input.obstacles {
-        let ahead_s = secs(obs.stamp, now);
         if let Some(index) = obs.points_m.iter().position(|p| !p.is_finite()) {
             state.counters.rejected_obstacles += 1;
             rejections.push(Rejection::ObstaclesNonFinite { index });
-        } else if ahead_s > params.safety.max_future_stamp_s {
+        } else if let Some(r) = future_stamp("obstacles", obs.stamp, now, max_ahead_s) {
             state.counters.rejected_obstacles += 1;
-            rejections.push(Rejection::FutureStamp {
-                what: "obstacles",
-                ahead_s,
-            });
+            rejections.push(r);
         } else {
             let held = state.obstacles.get_or_insert_with(ObstaclePoints::default);
             held.stamp = obs.stamp;
@@ -573,19 +573,12 @@ pub fn update(
     }
 
     if let Some(pin) = input.people {
-        let ahead_s = secs(pin.stamp, now);
-        let bad = pin.people.iter().position(|q| {
-            !(q.position_m.is_finite() && q.velocity_mps.is_finite() && q.radius_m.is_finite())
-        });
-        if let Some(index) = bad {
+        if let Some(index) = pin.people.iter().position(|q| !q.is_finite()) {
             state.counters.rejected_people += 1;
             rejections.push(Rejection::PeopleNonFinite { index });
-        } else if ahead_s > params.safety.max_future_stamp_s {
+        } else if let Some(r) = future_stamp("people", pin.stamp, now, max_ahead_s) {
             state.counters.rejected_people += 1;
-            rejections.push(Rejection::FutureStamp {
-                what: "people",
-                ahead_s,
-            });
+            rejections.push(r);
         } else {
             let held = state.people.get_or_insert_with(|| (pin.stamp, Vec::new()));
             held.0 = pin.stamp;
