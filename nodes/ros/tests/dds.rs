@@ -246,9 +246,13 @@ fn sim_time_follows_fast_clock() -> CaseResult {
     // 10 Hz of *sim* time: 0.1 s apart. A wall-clock loop would give 0.5 s of sim time.
     let gaps: Vec<f64> = st.windows(2).map(|w| w[1] - w[0]).collect();
     let mean = (st[29] - st[0]) / 29.0;
-    // Ticks sit on a 0.1 s grid and never come early; each may be late by the /clock spacing.
+    // Ticks sit on a 0.1 s grid and never come early; each may be late (the /clock spacing,
+    // plus the wall-clock scheduling of a loaded machine, times the speed-up), so a late tick
+    // followed by one on time gives a short gap: gaps are only bounded against repeated or
+    // skipped ticks.
     let early = (0..30).any(|k| st[k] - st[0] < k as f64 * 0.1 - 0.03);
-    if !(0.095..0.12).contains(&mean) || early || gaps.iter().any(|&g| !(0.05..0.35).contains(&g)) {
+    if !(0.095..0.12).contains(&mean) || early || gaps.iter().any(|&g| !(0.005..0.35).contains(&g))
+    {
         return Err(format!(
             "expected ticks 0.1 s of sim time apart, mean {mean}: {gaps:?}"
         ));
