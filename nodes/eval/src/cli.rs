@@ -226,6 +226,10 @@ pub fn run(args: &Args, command_line: &str) -> anyhow::Result<Outcome> {
         );
     }
     write(&args.out.join("runs.csv"), runs_csv)?;
+    write(
+        &args.out.join("contacts.csv"),
+        report::contacts_csv(&records),
+    )?;
     let seeds: Vec<String> = p.seeds().iter().map(u64::to_string).collect();
     write(
         &args.out.join("command.txt"),

@@ -17,6 +17,7 @@
 use std::sync::Arc;
 use std::time::Instant;
 
+use serde::{Deserialize, Serialize};
 use swan_common::{DVec2, Person, PlannerWeights, PolyTrajectory, Pose2, Scan, Time};
 use swan_leg_tracker::LegTrackerParams;
 use swan_local_maps::{
@@ -26,7 +27,9 @@ use swan_sim::lidar::LabelledScan;
 use swan_sim::render::EpisodeTrack;
 use swan_sim::robot::Command;
 use swan_sim::robot::Twist;
-use swan_sim::sim::{EpisodeMetrics, EpisodeStatus, Event, RobotInput, Sim, SimParams, SimState};
+use swan_sim::sim::{
+    ContactWith, EpisodeMetrics, EpisodeStatus, Event, RobotInput, Sim, SimParams, SimState,
+};
 use swan_st_planner::{Goal, PlanSource, Planner, PlannerInput, PlannerState, StPlannerParams};
 use swan_traj_tracker::TrajTrackerParams;
 use swan_traj_tracker::tracker::{
@@ -184,6 +187,74 @@ pub struct LoopStats {
     pub tracker_interventions: u64,
     /// The action in force over time: (sim time s, values).
     pub actions: Vec<(f64, Vec<f64>)>,
+    /// Every contact of the run, in the order they began.
+    pub contacts: Vec<ContactRecord>,
+}
+
+/// One contact of the robot with a person or static geometry, from its first sample in
+/// contact to its last (`swan-eval`'s `contacts.csv`). The run's metrics say how many contact
+/// samples there were; this says what they were: who closed the gap, how fast, and whether the
+/// tracker's people limit was already holding the robot back.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ContactRecord {
+    pub with: ContactWith,
+    /// Sim time of the first and of the last sample in contact, s.
+    pub start_s: f64,
+    pub end_s: f64,
+    /// Robot speed at the first sample (against a wall: the speed it came in at), m/s.
+    pub speed_at_start_mps: f64,
+    /// Samples in contact while the episode ran (at `contact_hz`), and those of them faster
+    /// than v_safe (the run's active collisions, when this contact was the only one).
+    pub samples: u64,
+    pub active_samples: u64,
+    /// A person contact's geometry at its first sample.
+    pub person: Option<PersonContact>,
+    /// The tracker limited the speed for a person in the cycle before the contact began
+    /// (always false under DWA, which has no tracker).
+    pub people_limited: bool,
+}
+
+/// Where a person was and how both sides moved when a contact with them began.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct PersonContact {
+    pub person_speed_mps: f64,
+    /// Direction of the person's centre from `base_link`, degrees (0 ahead, + left).
+    pub bearing_deg: f64,
+    /// How fast the robot and the person were closing the gap along the line between them,
+    /// m/s (+ towards the other): who walked or drove into whom.
+    pub robot_closing_mps: f64,
+    pub person_closing_mps: f64,
+}
+
+impl ContactRecord {
+    fn begin(state: &SimState, with: ContactWith, speed_mps: f64, people_limited: bool) -> Self {
+        let robot = &state.robot;
+        let person = match with {
+            ContactWith::Person(id) => state.crowd.people.iter().find(|q| q.id == id).map(|q| {
+                let rel = q.position_m - robot.pose.position();
+                let u = rel.normalize_or_zero();
+                let local = robot.pose.inverse_transform_point(q.position_m);
+                PersonContact {
+                    person_speed_mps: q.velocity_mps.length(),
+                    bearing_deg: local.y.atan2(local.x).to_degrees(),
+                    robot_closing_mps: robot.pose.heading().dot(u) * robot.speed_mps,
+                    person_closing_mps: -q.velocity_mps.dot(u),
+                }
+            }),
+            ContactWith::Static(_) => None,
+        };
+        let t = state.time.as_secs_f64();
+        Self {
+            with,
+            start_s: t,
+            end_s: t,
+            speed_at_start_mps: speed_mps,
+            samples: 0,
+            active_samples: 0,
+            person,
+            people_limited,
+        }
+    }
 }
 
 enum Control {
@@ -222,6 +293,10 @@ pub struct Episode {
     stats: LoopStats,
     track: EpisodeTrack,
     ticks: u64,
+    /// Indices into `stats.contacts` of the contacts still going on.
+    open_contacts: Vec<usize>,
+    /// The tracker's people limit held in its last cycle.
+    people_limited: bool,
 }
 
 impl std::fmt::Debug for Episode {
@@ -325,6 +400,8 @@ impl Episode {
             stats,
             track: EpisodeTrack::default(),
             ticks: 0,
+            open_contacts: Vec::new(),
+            people_limited: false,
             state,
             sim,
             params,
@@ -437,8 +514,13 @@ impl Episode {
 
     fn tick(&mut self, dt: f64) -> Result<(), LoopError> {
         let p = Arc::clone(&self.params);
+        let before = (
+            self.state.episode.metrics.contact_samples,
+            self.state.episode.metrics.active_collisions,
+        );
         let out = self.sim.step(&mut self.state, self.command, dt)?;
         self.ticks += 1;
+        self.log_contacts(&out.events, before);
         for o in &out.odom {
             self.odom = Odometry {
                 stamp: o.stamp,
@@ -483,6 +565,7 @@ impl Episode {
             };
             let o = tracker::update(&p.tracker, tracker, input);
             self.stats.tracker_interventions += o.interventions.len() as u64;
+            self.people_limited = o.debug.people_limit.is_some();
             self.command = match o.raw {
                 RawCommand::CarLike {
                     speed_mps,
@@ -501,6 +584,38 @@ impl Episode {
             };
         }
         Ok(())
+    }
+
+    /// Opens a record for each contact that began in the step and counts the step's contact
+    /// sample (at most one: contacts are sampled at a divider of the physics rate) into those
+    /// still going on. `before` is (contact samples, active collisions) before the step.
+    fn log_contacts(&mut self, events: &[Event], before: (u64, u64)) {
+        for e in events {
+            if let Event::ContactStart {
+                with, speed_mps, ..
+            } = e
+            {
+                let r = ContactRecord::begin(&self.state, *with, *speed_mps, self.people_limited);
+                self.open_contacts.push(self.stats.contacts.len());
+                self.stats.contacts.push(r);
+            }
+        }
+        let touching = self.state.contacts();
+        let contacts = &mut self.stats.contacts;
+        self.open_contacts
+            .retain(|&i| touching.contains(&contacts[i].with));
+        let m = &self.state.episode.metrics;
+        let samples = m.contact_samples - before.0;
+        let active = m.active_collisions - before.1;
+        if samples > 0 {
+            let t = self.state.time.as_secs_f64();
+            for &i in &self.open_contacts {
+                let r = &mut contacts[i];
+                r.samples += samples;
+                r.active_samples += active;
+                r.end_s = t;
+            }
+        }
     }
 
     /// One scan cycle: perception, local maps, and the controller (planner or DWA).

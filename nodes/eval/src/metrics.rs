@@ -3,6 +3,8 @@
 use serde::{Deserialize, Serialize};
 use swan_sim::sim::EpisodeMetrics;
 
+use crate::closed_loop::ContactRecord;
+
 /// One run's outcome.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct RunRecord {
@@ -17,6 +19,8 @@ pub struct RunRecord {
     pub planning_times_s: Vec<f64>,
     /// Wall time of the whole run, seconds.
     pub wall_s: f64,
+    /// Every contact of the run, in the order they began.
+    pub contacts: Vec<ContactRecord>,
 }
 
 /// A rate with its 95 % Wilson score interval.
@@ -152,6 +156,7 @@ mod tests {
             control_cycles: 10,
             planning_times_s: vec![0.001, 0.003],
             wall_s: 0.0,
+            contacts: Vec::new(),
         }
     }
 

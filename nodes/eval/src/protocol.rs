@@ -254,6 +254,7 @@ pub fn run_one(
         control_cycles: stats.control_cycles,
         planning_times_s: stats.planning_times_s.clone(),
         wall_s: t0.elapsed().as_secs_f64(),
+        contacts: stats.contacts.clone(),
     };
     Ok((rec, ep))
 }

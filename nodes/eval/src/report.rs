@@ -1,10 +1,14 @@
 //! The results directory's tables (Markdown and CSV, the paper's layout, best per column
 //! marked) and plots (PNG bars per metric, sample runs, weights over time).
 
+use std::fmt::Write as _;
+
 use swan_common::DVec2;
 use swan_sim::render::{Picture, Rgb, Shape};
+use swan_sim::sim::ContactWith;
+use swan_sim::world::StaticId;
 
-use crate::metrics::Summary;
+use crate::metrics::{RunRecord, Summary};
 
 /// A column of the main table: header, value, and whether higher is better.
 struct Column {
@@ -212,6 +216,51 @@ pub fn markdown(sums: &[Summary], scenes: &[String], methods: &[String]) -> Stri
     out
 }
 
+/// `contacts.csv`: one row per contact of every run, in run order. `with` is `person` (`id` the
+/// person's) or `wall` / `obstacle` (`id` its index in the scene). Person columns are empty for
+/// static contacts; `people_limited` says whether the tracker was limiting the speed for a
+/// person when the contact began.
+pub fn contacts_csv(records: &[RunRecord]) -> String {
+    let mut out = String::from(
+        "scene,method,seed,start_s,end_s,with,id,speed_at_start_mps,samples,active_samples,person_speed_mps,bearing_deg,robot_closing_mps,person_closing_mps,people_limited\n",
+    );
+    for r in records {
+        for c in &r.contacts {
+            let (with, id) = match c.with {
+                ContactWith::Person(id) => ("person", id),
+                ContactWith::Static(StaticId::Wall(i)) => ("wall", i as u64),
+                ContactWith::Static(StaticId::Obstacle(i)) => ("obstacle", i as u64),
+            };
+            let person = c.person.map_or_else(
+                || ",,,".to_string(),
+                |p| {
+                    format!(
+                        "{:.3},{:.1},{:.3},{:.3}",
+                        p.person_speed_mps,
+                        p.bearing_deg,
+                        p.robot_closing_mps,
+                        p.person_closing_mps
+                    )
+                },
+            );
+            let _ = writeln!(
+                out,
+                "{},\"{}\",{},{:.2},{:.2},{with},{id},{:.3},{},{},{person},{}",
+                r.scene,
+                r.method,
+                r.seed,
+                c.start_s,
+                c.end_s,
+                c.speed_at_start_mps,
+                c.samples,
+                c.active_samples,
+                c.people_limited
+            );
+        }
+    }
+    out
+}
+
 /// One CSV row per scene and method, every metric, with a `best` column listing the metrics
 /// in which that row is best for its scene.
 pub fn csv(sums: &[Summary], scenes: &[String], methods: &[String]) -> String {
@@ -387,6 +436,7 @@ mod tests {
             control_cycles: 1,
             planning_times_s: vec![0.001],
             wall_s: 0.0,
+            contacts: Vec::new(),
         };
         summarise("a", method, &[&r])
     }
@@ -416,5 +466,61 @@ mod tests {
             10.0,
         );
         assert!(w.rasterise(20.0).is_ok());
+    }
+
+    #[test]
+    fn contacts_csv_has_one_row_per_contact_and_empty_person_columns_for_walls() {
+        use crate::closed_loop::{ContactRecord, PersonContact};
+        use swan_sim::sim::ContactWith;
+        use swan_sim::world::StaticId;
+        let mut r = RunRecord {
+            scene: "a".into(),
+            method: "ST(all=1)".into(),
+            seed: 7,
+            metrics: EpisodeMetrics::default(),
+            planner_failures: 0,
+            control_cycles: 1,
+            planning_times_s: vec![],
+            wall_s: 0.0,
+            contacts: Vec::new(),
+        };
+        r.contacts.push(ContactRecord {
+            with: ContactWith::Person(3),
+            start_s: 1.5,
+            end_s: 1.74,
+            speed_at_start_mps: 0.62,
+            samples: 13,
+            active_samples: 5,
+            person: Some(PersonContact {
+                person_speed_mps: 1.2,
+                bearing_deg: -80.0,
+                robot_closing_mps: 0.1,
+                person_closing_mps: 1.15,
+            }),
+            people_limited: true,
+        });
+        r.contacts.push(ContactRecord {
+            with: ContactWith::Static(StaticId::Obstacle(2)),
+            start_s: 9.0,
+            end_s: 9.0,
+            speed_at_start_mps: 0.3,
+            samples: 1,
+            active_samples: 0,
+            person: None,
+            people_limited: false,
+        });
+        let c = contacts_csv(&[r]);
+        let lines: Vec<&str> = c.lines().collect();
+        assert_eq!(lines.len(), 3, "{c}");
+        let n = lines[0].split(',').count();
+        assert!(lines.iter().all(|l| l.split(',').count() == n), "{c}");
+        assert_eq!(
+            lines[1],
+            "a,\"ST(all=1)\",7,1.50,1.74,person,3,0.620,13,5,1.200,-80.0,0.100,1.150,true"
+        );
+        assert_eq!(
+            lines[2],
+            "a,\"ST(all=1)\",7,9.00,9.00,obstacle,2,0.300,1,0,,,,,false"
+        );
     }
 }

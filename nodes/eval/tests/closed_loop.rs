@@ -117,3 +117,112 @@ fn the_leg_tracker_mode_perceives_people_from_the_scans() {
     assert!(seen > 0, "no confirmed people");
     assert!(seen <= 31 + 5, "{seen} tracks");
 }
+
+/// A person walking through the robot's footprint from just behind its centre, the robot
+/// starting at rest: the contact log must hold every contact the simulator reported, in order,
+/// with the samples the metrics counted, and the first one's geometry.
+const WALK_THROUGH: &str = "\
+name: walk_through
+description: one person walking forward through the robot from behind its centre
+bounds: [-5, -5, 12, 5]
+pedestrians:
+  - route: [[-0.1, 0], [0.75, 0]]
+    mode: respawn
+    speed_mps: 0.5
+robot:
+  starts: [[0, 0, 0]]
+  goals: [[8.5, 0]]
+  min_start_goal_distance_m: 5.0
+";
+
+#[test]
+fn every_contact_is_logged_with_its_samples_and_geometry() {
+    use swan_sim::sim::{ContactWith, Event, Sim};
+    let world =
+        swan_sim::world::World::from_yaml(WALK_THROUGH, std::path::Path::new("walk_through.yaml"))
+            .expect("scene");
+    // One physics tick per period: the state after a period is the one the record was made in.
+    let mut p = LoopParams::default();
+    p.sim.episode.time_limit_s = 20.0;
+    p.policy_period_s = 1.0 / p.sim.physics_hz;
+    let p = Arc::new(p);
+    let sim = Arc::new(Sim::new(p.sim.clone(), world).expect("sim"));
+    let w = Action::Planner(PlannerWeights::uniform(1.0));
+    let mut ep = Episode::new(sim, p, 0, w).expect("episode");
+    let mut starts = Vec::new();
+    let mut first_seen = None;
+    for _ in 0..400 {
+        let r = ep.step_policy_period(w).expect("period");
+        for e in &r.events {
+            if let Event::ContactStart { stamp, with, .. } = e {
+                starts.push((stamp.as_secs_f64(), *with));
+                if let (None, ContactWith::Person(id)) = (&first_seen, with) {
+                    let s = ep.sim_state();
+                    let q = s.crowd.people.iter().find(|q| q.id == *id).expect("person");
+                    let local = s.robot.pose.inverse_transform_point(q.position_m);
+                    let u = (q.position_m - s.robot.pose.position()).normalize();
+                    first_seen = Some((
+                        local.y.atan2(local.x).to_degrees(),
+                        q.velocity_mps.length(),
+                        -q.velocity_mps.dot(u),
+                        s.robot.speed_mps * s.robot.pose.heading().dot(u),
+                    ));
+                }
+            }
+        }
+        if r.done {
+            break;
+        }
+    }
+    let log = &ep.stats().contacts;
+    let logged: Vec<(f64, ContactWith)> = log.iter().map(|c| (c.start_s, c.with)).collect();
+    assert_eq!(logged, starts, "one record per contact start, in order");
+    assert!(!log.is_empty(), "the person starts inside the robot");
+    let first = &log[0];
+    assert!(matches!(first.with, ContactWith::Person(_)), "{first:?}");
+    assert!(
+        first.start_s < 0.1 && first.speed_at_start_mps < 0.1,
+        "{first:?}"
+    );
+    let geo = first.person.expect("a person contact has its geometry");
+    let (bearing, speed, person_closing, robot_closing) = first_seen.expect("first contact");
+    assert!(
+        (geo.bearing_deg - bearing).abs() < 1e-9,
+        "{geo:?} vs {bearing}"
+    );
+    assert!(
+        (geo.person_speed_mps - speed).abs() < 1e-12 && speed > 0.1,
+        "{geo:?}"
+    );
+    assert!(
+        (geo.person_closing_mps - person_closing).abs() < 1e-12,
+        "{geo:?}"
+    );
+    assert!(
+        (geo.robot_closing_mps - robot_closing).abs() < 1e-12,
+        "{geo:?}"
+    );
+    assert!(
+        geo.robot_closing_mps.abs() < 0.1,
+        "the robot starts at rest: {geo:?}"
+    );
+    for c in log {
+        assert!(c.samples >= 1 && c.active_samples <= c.samples, "{c:?}");
+        assert!(c.end_s >= c.start_s, "{c:?}");
+    }
+    // Where no two contacts overlap, their samples are exactly the metrics' counts.
+    let overlap = log.windows(2).any(|w| w[1].start_s <= w[0].end_s);
+    let m = ep.metrics();
+    let samples: u64 = log.iter().map(|c| c.samples).sum();
+    let active: u64 = log.iter().map(|c| c.active_samples).sum();
+    assert!(samples > 0, "{log:?}");
+    if overlap {
+        assert!(samples >= m.contact_samples && active >= m.active_collisions);
+    } else {
+        assert_eq!((samples, active), (m.contact_samples, m.active_collisions));
+    }
+    println!(
+        "{} contacts, {samples} samples, {active} active: {log:?}",
+        log.len()
+    );
+}

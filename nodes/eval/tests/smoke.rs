@@ -47,6 +47,13 @@ fn smoke_run_writes_the_results_directory() {
     );
     let csv = std::fs::read_to_string(out.join("table.csv")).expect("table.csv");
     assert_eq!(csv.lines().count(), 5, "{csv}");
+    let contacts = std::fs::read_to_string(out.join("contacts.csv")).expect("contacts.csv");
+    let logged: usize = o.records.iter().map(|r| r.contacts.len()).sum();
+    assert_eq!(contacts.lines().count(), 1 + logged, "{contacts}");
+    assert!(
+        contacts.starts_with("scene,method,seed,start_s,"),
+        "{contacts}"
+    );
     let cmd = std::fs::read_to_string(out.join("command.txt")).expect("command.txt");
     assert!(cmd.contains("seeds (every method): 1,2"), "{cmd}");
     for f in [

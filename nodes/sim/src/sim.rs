@@ -355,6 +355,11 @@ pub struct SimState {
 }
 
 impl SimState {
+    /// What the robot touched at the last contact sample (empty when free).
+    pub fn contacts(&self) -> &[ContactWith] {
+        &self.in_contact
+    }
+
     /// Ground truth people.
     pub fn people(&self) -> Vec<Person> {
         self.crowd.persons()
