@@ -365,6 +365,21 @@ impl TrackerState {
     }
 }
 
+/// Brings a command's speed down to `cap_mps` (m/s, >= 0) if above it; on a diff-drive base
+/// the turn rate scales with it (same arc, slower), a car keeps its steering angle (which is
+/// the arc). Returns whether it slowed.
+fn slow_to(drive: DriveModel, v: &mut f64, turn: &mut f64, cap_mps: f64) -> bool {
+    if v.abs() <= cap_mps {
+        return false;
+    }
+    let scale = cap_mps / v.abs();
+    *v *= scale;
+    if drive == DriveModel::DiffDrive {
+        *turn *= scale;
+    }
+    true
+}
+
 fn yaw_rate_of(params: &TrajTrackerParams, speed: f64, turn: f64) -> f64 {
     match params.drive {
         DriveModel::CarLike => speed * turn.tan() / params.wheelbase_m,
@@ -823,12 +838,7 @@ pub fn update(
         });
         let decel = s.brake_decel_mps2.max(params.limits.max_decel_mps2);
         let allowed = cap.max(state.cmd_speed_mps.abs() - decel * tau);
-        if v.abs() > allowed {
-            let scale = allowed / v.abs();
-            *v *= scale;
-            if params.drive == DriveModel::DiffDrive {
-                *turn *= scale;
-            }
+        if slow_to(params.drive, v, turn, allowed) {
             state.counters.people_limited_cycles += 1;
         }
     }
@@ -873,14 +883,7 @@ pub fn update(
                     .max(0.0)
                     .min(s.approach_max_speed_mps);
                 debug.approach_speed_mps = Some(cap);
-                if v.abs() > cap {
-                    let scale = cap / v.abs();
-                    *v *= scale;
-                    if params.drive == DriveModel::DiffDrive {
-                        // Same arc, slower.
-                        *turn *= scale;
-                    }
-                }
+                slow_to(params.drive, v, turn, cap);
             }
         }
         let (v, turn) = (*v, *turn);
