@@ -200,8 +200,8 @@ pub struct SafetyParams {
     /// the commanded arc still holds), m/s.
     pub approach_max_speed_mps: f64,
     /// People speed limit: a tracked person predicted (constant velocity, over
-    /// `people_horizon_s`) to come closer to the footprint than this caps the speed at
-    /// `people_max_speed_mps`, m (0 disables the limit).
+    /// `people_horizon_s`, the robot moving on along its command) to come closer to the
+    /// footprint than this caps the speed at `people_max_speed_mps`, m (0 disables the limit).
     pub people_slow_distance_m: f64,
     /// How far ahead each person's motion is predicted for the people speed limit, s.
     pub people_horizon_s: f64,

@@ -231,20 +231,34 @@ pub fn clear_speed_mps(
 const PEOPLE_SAMPLES: usize = 6;
 
 /// The person the people speed limit applies for, if any: the one whose body, walking on at
-/// its tracked velocity over `people_horizon_s`, comes nearest the footprint at `pose`
-/// while nearer than `people_slow_distance_m`; with that smallest clearance, m.
+/// its tracked velocity over `people_horizon_s` while the robot goes on with `motion` from
+/// `pose`, comes nearest the footprint while nearer than `people_slow_distance_m`; with that
+/// smallest clearance, m.
 ///
-/// The robot is held where it is: its own motion is the stop zone's business, and a person
-/// walking into a robot that slows down is what this limit is for.
-pub fn people_limit(params: &SafetyParams, pose: &Pose2, people: &[Person]) -> Option<(u64, f64)> {
+/// Both sides move: a person walking into the robot's side is what the limit was made for,
+/// and a robot driving at a person who steps in from the side, faster than the stop zone on
+/// the scans can brake for, is the other half of the contacts it must slow for.
+pub fn people_limit(
+    params: &SafetyParams,
+    pose: &Pose2,
+    motion: &ZoneMotion,
+    people: &[Person],
+) -> Option<(u64, f64)> {
     if params.people_slow_distance_m <= 0.0 {
         return None;
     }
+    let translating = motion.speed_mps.abs() > STANDSTILL_MPS;
     let mut nearest: Option<(u64, f64)> = None;
-    for q in people {
-        for k in 0..PEOPLE_SAMPLES {
-            let t = params.people_horizon_s * k as f64 / (PEOPLE_SAMPLES - 1) as f64;
-            let at = pose.inverse_transform_point(q.predict(t));
+    for k in 0..PEOPLE_SAMPLES {
+        let t = params.people_horizon_s * k as f64 / (PEOPLE_SAMPLES - 1) as f64;
+        let moved = if translating {
+            arc_pose(motion.speed_mps * t, motion.curvature_1pm)
+        } else {
+            Pose2::new(0.0, 0.0, motion.yaw_rate_radps * t)
+        };
+        let robot = pose.compose(&moved);
+        for q in people {
+            let at = robot.inverse_transform_point(q.predict(t));
             let clearance = params.footprint.signed_distance(at) - q.radius_m;
             if clearance < params.people_slow_distance_m
                 && nearest.is_none_or(|(_, c)| clearance < c)
@@ -434,6 +448,12 @@ mod tests {
         }
     }
 
+    const HELD: ZoneMotion = ZoneMotion {
+        speed_mps: 0.0,
+        curvature_1pm: 0.0,
+        yaw_rate_radps: 0.0,
+    };
+
     #[test]
     fn people_limit_takes_the_nearest_predicted_clearance_within_the_distance() {
         let p = SafetyParams::default();
@@ -441,22 +461,58 @@ mod tests {
         // In base_link: 0.4 m ahead, 1.0 m to the left (world -x of a robot facing +y).
         let beside = |vx: f64, vy: f64| person(3, 1.0 - 1.0, 2.4, vx, vy);
         // Standing: 1.0 - 0.35 - 0.3 = 0.35 m, outside 0.3 m.
-        assert_eq!(people_limit(&p, &pose, &[beside(0.0, 0.0)]), None);
+        assert_eq!(people_limit(&p, &pose, &HELD, &[beside(0.0, 0.0)]), None);
         // Walking towards the robot's side at 0.5 m/s: 0.25 m closer at the horizon's end.
-        let (id, c) = people_limit(&p, &pose, &[beside(0.5, 0.0)]).expect("closing in");
+        let (id, c) = people_limit(&p, &pose, &HELD, &[beside(0.5, 0.0)]).expect("closing in");
         assert_eq!(id, 3);
         assert!((c - 0.1).abs() < 1e-9, "{c}");
         // Walking away.
-        assert_eq!(people_limit(&p, &pose, &[beside(-0.5, 0.0)]), None);
+        assert_eq!(people_limit(&p, &pose, &HELD, &[beside(-0.5, 0.0)]), None);
         // The nearer of two; one already touching counts with its overlap.
         let touching = person(9, 1.5, 2.4, 0.0, 0.0);
-        let (id, c) = people_limit(&p, &pose, &[beside(0.5, 0.0), touching.clone()]).expect("two");
+        let (id, c) =
+            people_limit(&p, &pose, &HELD, &[beside(0.5, 0.0), touching.clone()]).expect("two");
         assert_eq!(id, 9);
         assert!((c - (0.5 - 0.35 - 0.3)).abs() < 1e-9, "{c}");
         let off = SafetyParams {
             people_slow_distance_m: 0.0,
             ..p
         };
-        assert_eq!(people_limit(&off, &pose, &[touching]), None);
+        assert_eq!(people_limit(&off, &pose, &HELD, &[touching]), None);
+    }
+
+    #[test]
+    fn people_limit_moves_the_robot_along_its_command_too() {
+        let p = SafetyParams::default();
+        let pose = Pose2::new(1.0, 2.0, std::f64::consts::FRAC_PI_2);
+        // A person standing 1.5 m ahead of base_link: 1.5 - 0.85 - 0.3 = 0.35 m of clearance.
+        let ahead = person(4, 1.0, 3.5, 0.0, 0.0);
+        assert_eq!(people_limit(&p, &pose, &HELD, &[ahead.clone()]), None);
+        // Driving at them at 1 m/s: 0.5 m closer at the horizon's end.
+        let at = |v: f64, kappa: f64| ZoneMotion {
+            speed_mps: v,
+            curvature_1pm: kappa,
+            yaw_rate_radps: v * kappa,
+        };
+        let (id, c) = people_limit(&p, &pose, &at(1.0, 0.0), &[ahead.clone()]).expect("driving at");
+        assert_eq!(id, 4);
+        assert!((c - (0.35 - 0.5)).abs() < 1e-9, "{c}");
+        // Reversing away from them, or driving past someone standing beside: nothing.
+        assert_eq!(people_limit(&p, &pose, &at(-1.0, 0.0), &[ahead]), None);
+        let beside = person(7, 0.0, 2.4, 0.0, 0.0);
+        assert_eq!(people_limit(&p, &pose, &at(1.0, 0.0), &[beside]), None);
+        // Both closing: the robot at 0.4 m/s, the person at 0.4 m/s towards it.
+        let coming = person(5, 1.0, 3.5, 0.0, -0.4);
+        let (_, c) = people_limit(&p, &pose, &at(0.4, 0.0), &[coming]).expect("both");
+        assert!((c - (0.35 - 0.4)).abs() < 1e-9, "{c}");
+        // Turning on the spot swings the front corner: a person just off it counts.
+        let corner = person(6, 1.0 - 1.0, 2.0 + 0.85, 0.0, 0.0);
+        assert_eq!(people_limit(&p, &pose, &HELD, &[corner.clone()]), None);
+        let spin = ZoneMotion {
+            speed_mps: 0.0,
+            curvature_1pm: 0.0,
+            yaw_rate_radps: 1.0,
+        };
+        assert!(people_limit(&p, &pose, &spin, &[corner]).is_some());
     }
 }

@@ -380,6 +380,30 @@ fn slow_to(drive: DriveModel, v: &mut f64, turn: &mut f64, cap_mps: f64) -> bool
     true
 }
 
+/// Signed path curvature of a command, 1/m (0 for a diff-drive base turning on the spot).
+fn curvature_of(params: &TrajTrackerParams, v: f64, turn: f64) -> f64 {
+    match params.drive {
+        DriveModel::CarLike => turn.tan() / params.wheelbase_m,
+        DriveModel::DiffDrive if v.abs() > 1e-3 => turn / v,
+        DriveModel::DiffDrive => 0.0,
+    }
+}
+
+/// The motion the stop zone and the people limit check a command with: its arc, at no less
+/// than the speed the robot is going (it cannot slow at once).
+fn checked_motion(
+    params: &TrajTrackerParams,
+    v: f64,
+    turn: f64,
+    odom: Option<Odometry>,
+) -> ZoneMotion {
+    ZoneMotion {
+        speed_mps: v.abs().max(odom.map_or(0.0, |o| o.speed_mps.abs())) * v.signum(),
+        curvature_1pm: curvature_of(params, v, turn),
+        yaw_rate_radps: yaw_rate_of(params, v, turn),
+    }
+}
+
 fn yaw_rate_of(params: &TrajTrackerParams, speed: f64, turn: f64) -> f64 {
     match params.drive {
         DriveModel::CarLike => speed * turn.tan() / params.wheelbase_m,
@@ -828,7 +852,12 @@ pub fn update(
     if let (Some((v, turn)), Some((stamp, people)), Some(o)) =
         (desired.as_mut(), state.people.as_ref(), state.odom)
         && secs(now, *stamp) <= s.people_timeout_s
-        && let Some((person_id, clearance_m)) = safety::people_limit(s, &o.pose, people)
+        && let Some((person_id, clearance_m)) = safety::people_limit(
+            s,
+            &o.pose,
+            &checked_motion(params, *v, *turn, Some(o)),
+            people,
+        )
     {
         let cap = s.people_max_speed_mps;
         debug.people_limit = Some(PeopleLimit {
@@ -846,11 +875,7 @@ pub fn update(
     // --- Obstacle zone, checked with the motion about to be commanded.
     if let (Some((v, turn)), Some(obs)) = (desired.as_mut(), state.obstacles.as_ref()) {
         let age = secs(now, obs.stamp);
-        let curvature = match params.drive {
-            DriveModel::CarLike => turn.tan() / params.wheelbase_m,
-            DriveModel::DiffDrive if v.abs() > 1e-3 => *turn / *v,
-            DriveModel::DiffDrive => 0.0,
-        };
+        let curvature = curvature_of(params, *v, *turn);
         // Once stopped for an obstacle, the near-field cone is left out: it would hold a robot
         // whose arc turns away from a jamb (or a person) straight ahead for as long as that
         // stays there; the swept zone along the commanded arc still applies, and the approach
@@ -886,15 +911,8 @@ pub fn update(
                 slow_to(params.drive, v, turn, cap);
             }
         }
-        let (v, turn) = (*v, *turn);
-        let speed = v.abs().max(state.odom.map_or(0.0, |o| o.speed_mps.abs())) * v.signum();
-        let yaw_rate = yaw_rate_of(params, v, turn);
-        let motion = ZoneMotion {
-            speed_mps: speed,
-            curvature_1pm: curvature,
-            yaw_rate_radps: yaw_rate,
-        };
-        debug.zone_length_m = Some(safety::zone_length_m(s, speed, age));
+        let motion = checked_motion(params, *v, *turn, state.odom);
+        debug.zone_length_m = Some(safety::zone_length_m(s, motion.speed_mps, age));
         match safety::check(&zone_params, &motion, age, &obs.points_m) {
             Some(hit) => {
                 state.obstacle_seen = Some(now);

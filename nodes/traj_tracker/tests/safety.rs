@@ -743,6 +743,59 @@ fn a_person_closing_in_slows_the_robot_to_the_people_limit_within_the_brake_rate
     assert!(tr.state.counters.people_limited_cycles > 0);
 }
 
+/// A person standing in the path whom the scans miss (the stop zone sees nothing): the robot,
+/// driving at them, is down to the limit before its footprint is 0.3 m from them, and has not
+/// slowed while they were far off.
+#[test]
+fn driving_at_a_standing_person_slows_to_the_limit_before_they_are_that_close() {
+    let params = TrajTrackerParams::default();
+    let s = &params.safety;
+    let ahead_m = 3.5;
+    let mut at = None;
+    let tr = drive(&params, 250, |i, t, f| {
+        let x0 = f.odom.expect("odometry").pose.x_m;
+        let x = *at.get_or_insert(x0 + ahead_m);
+        if i >= PERSON_FROM_CYCLE {
+            let person = Person {
+                id: 8,
+                position_m: DVec2::new(x, 0.0),
+                velocity_mps: DVec2::ZERO,
+                radius_m: 0.3,
+                reliability: 1.0,
+            };
+            f.people = Some((Time::from_secs_f64(t), vec![person]));
+        }
+    });
+    let person_x = at.expect("person placed");
+    let gap = |k: usize| person_x - tr.robots[k].pose.x_m - s.footprint.front_m - 0.3;
+    let first_limited = tr
+        .outputs
+        .iter()
+        .position(|o| o.debug.people_limit.is_some())
+        .expect("the limit engages");
+    assert!(
+        gap(first_limited) > 0.6,
+        "engaged only {:.2} m before the person",
+        gap(first_limited)
+    );
+    for k in PERSON_FROM_CYCLE..first_limited {
+        assert!(
+            speed_of(&tr.outputs[k]) > 0.9,
+            "cycle {k}: slowed while far"
+        );
+    }
+    let near = (0..tr.robots.len())
+        .find(|&k| gap(k) <= s.people_slow_distance_m)
+        .expect("the robot reaches the person");
+    assert!(
+        // The plant follows the command with a short lag.
+        tr.robots[near].speed_mps <= s.people_max_speed_mps + 0.02,
+        "{:.2} m/s at {:.2} m",
+        tr.robots[near].speed_mps,
+        gap(near)
+    );
+}
+
 #[test]
 fn people_walking_away_stale_people_or_a_disabled_limit_leave_the_speed_alone() {
     let params = TrajTrackerParams::default();
