@@ -487,14 +487,18 @@ mod tests {
         let pose = Pose2::new(1.0, 2.0, std::f64::consts::FRAC_PI_2);
         // A person standing 1.5 m ahead of base_link: 1.5 - 0.85 - 0.3 = 0.35 m of clearance.
         let ahead = person(4, 1.0, 3.5, 0.0, 0.0);
-        assert_eq!(people_limit(&p, &pose, &HELD, &[ahead.clone()]), None);
+        assert_eq!(
+            people_limit(&p, &pose, &HELD, std::slice::from_ref(&ahead)),
+            None
+        );
         // Driving at them at 1 m/s: 0.5 m closer at the horizon's end.
         let at = |v: f64, kappa: f64| ZoneMotion {
             speed_mps: v,
             curvature_1pm: kappa,
             yaw_rate_radps: v * kappa,
         };
-        let (id, c) = people_limit(&p, &pose, &at(1.0, 0.0), &[ahead.clone()]).expect("driving at");
+        let (id, c) = people_limit(&p, &pose, &at(1.0, 0.0), std::slice::from_ref(&ahead))
+            .expect("driving at");
         assert_eq!(id, 4);
         assert!((c - (0.35 - 0.5)).abs() < 1e-9, "{c}");
         // Reversing away from them, or driving past someone standing beside: nothing.
@@ -507,7 +511,10 @@ mod tests {
         assert!((c - (0.35 - 0.4)).abs() < 1e-9, "{c}");
         // Turning on the spot swings the front corner: a person just off it counts.
         let corner = person(6, 1.0 - 1.0, 2.0 + 0.85, 0.0, 0.0);
-        assert_eq!(people_limit(&p, &pose, &HELD, &[corner.clone()]), None);
+        assert_eq!(
+            people_limit(&p, &pose, &HELD, std::slice::from_ref(&corner)),
+            None
+        );
         let spin = ZoneMotion {
             speed_mps: 0.0,
             curvature_1pm: 0.0,
