@@ -676,10 +676,18 @@ fn swan_to_cyclone<M: RosMessage + PartialEq>(
         .map(|l| decode_hex::<M>(l, "sample "))
         .collect::<Result<_, _>>()?;
     if got != sent {
+        // Which ones, in order of sending: a lost first sample (discovery still settling on
+        // Cyclone's side) and a garbled one call for different fixes.
+        let missing: Vec<usize> = (0..sent.len())
+            .filter(|i| !got.contains(&sent[*i]))
+            .collect();
+        let foreign = got.iter().filter(|m| !sent.contains(m)).count();
         return Err(format!(
-            "Cyclone received {} samples that differ from the {} sent:\n{got:?}\nvs\n{sent:?}",
+            "Cyclone received {} of the {} samples sent: missing (by index) {missing:?}, {foreign} \
+             received that were never sent\n{}",
             got.len(),
-            sent.len()
+            sent.len(),
+            sub.report()
         ));
     }
     Ok(())
