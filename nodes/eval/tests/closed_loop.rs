@@ -118,29 +118,21 @@ fn the_leg_tracker_mode_perceives_people_from_the_scans() {
     assert!(seen <= 31 + 5, "{seen} tracks");
 }
 
-/// A person walking through the robot's footprint from just behind its centre, the robot
-/// starting at rest: the contact log must hold every contact the simulator reported, in order,
-/// with the samples the metrics counted, and the first one's geometry.
-const WALK_THROUGH: &str = "\
-name: walk_through
-description: one person walking forward through the robot from behind its centre
-bounds: [-5, -5, 12, 5]
-pedestrians:
-  - route: [[-0.1, 0], [0.75, 0]]
-    mode: respawn
-    speed_mps: 0.5
-robot:
-  starts: [[0, 0, 0]]
-  goals: [[8.5, 0]]
-  min_start_goal_distance_m: 5.0
-";
+/// One person walking forward through the robot's footprint from just behind its centre
+/// (the scene `tests/rl.rs` uses for its slow contact).
+const PERSON_IN_THE_ROBOT: &str = include_str!("scenes/person_in_the_robot.yaml");
 
+/// The robot starting at rest with that person in it: the contact log must hold every contact
+/// the simulator reported, in order, with the samples the metrics counted, and the first
+/// one's geometry.
 #[test]
 fn every_contact_is_logged_with_its_samples_and_geometry() {
     use swan_sim::sim::{ContactWith, Event, Sim};
-    let world =
-        swan_sim::world::World::from_yaml(WALK_THROUGH, std::path::Path::new("walk_through.yaml"))
-            .expect("scene");
+    let world = swan_sim::world::World::from_yaml(
+        PERSON_IN_THE_ROBOT,
+        std::path::Path::new("person_in_the_robot.yaml"),
+    )
+    .expect("scene");
     // One physics tick per period: the state after a period is the one the record was made in.
     let mut p = LoopParams::default();
     p.sim.episode.time_limit_s = 20.0;

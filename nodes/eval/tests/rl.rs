@@ -86,19 +86,7 @@ fn a_time_out_ends_the_episode_with_the_penalty() {
 /// axle, 0.85 m to the front bumper, 0.7 m wide), walking it and reappearing at its start:
 /// the crowd's spawn cannot keep them clear of the robot, so they stand in it from the first
 /// physics step, and come back to it while the robot is near its start.
-const INSIDE: &str = "\
-name: person_in_the_robot
-description: one person spawned inside the robot's footprint at its start
-bounds: [-5, -5, 12, 5]
-pedestrians:
-  - route: [[-0.1, 0], [0.75, 0]]
-    mode: respawn
-    speed_mps: 0.5
-robot:
-  starts: [[0, 0, 0]]
-  goals: [[8.5, 0]]
-  min_start_goal_distance_m: 5.0
-";
+const INSIDE: &str = include_str!("scenes/person_in_the_robot.yaml");
 
 /// The collision term comes from the contact events of a step: a step with contact samples
 /// costs -50 more than a plain one, -150 if any was active (the robot faster than v_safe),
