@@ -596,10 +596,11 @@ pub fn update(
     }
     let max_ahead_s = params.safety.max_future_stamp_s;
     if let Some(obs) = input.obstacles {
-        if let Some(index) = obs.points_m.iter().position(|p| !p.is_finite()) {
-            state.counters.rejected_obstacles += 1;
-            rejections.push(Rejection::ObstaclesNonFinite { index });
-        } else if let Some(r) = future_stamp("obstacles", obs.stamp, now, max_ahead_s) {
+        let refused = match obs.points_m.iter().position(|p| !p.is_finite()) {
+            Some(index) => Some(Rejection::ObstaclesNonFinite { index }),
+            None => future_stamp("obstacles", obs.stamp, now, max_ahead_s),
+        };
+        if let Some(r) = refused {
             state.counters.rejected_obstacles += 1;
             rejections.push(r);
         } else {
@@ -612,10 +613,11 @@ pub fn update(
     }
 
     if let Some(pin) = input.people {
-        if let Some(index) = pin.people.iter().position(|q| !q.is_finite()) {
-            state.counters.rejected_people += 1;
-            rejections.push(Rejection::PeopleNonFinite { index });
-        } else if let Some(r) = future_stamp("people", pin.stamp, now, max_ahead_s) {
+        let refused = match pin.people.iter().position(|q| !q.is_finite()) {
+            Some(index) => Some(Rejection::PeopleNonFinite { index }),
+            None => future_stamp("people", pin.stamp, now, max_ahead_s),
+        };
+        if let Some(r) = refused {
             state.counters.rejected_people += 1;
             rejections.push(r);
         } else {
