@@ -9,7 +9,7 @@ use support::*;
 
 use std::collections::BTreeMap;
 use std::process::{Command, ExitCode};
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 use swan_common::{DVec2, GridMap, Pose2, Time};
 use swan_local_maps::{GREY, LocalMapsParams, WHITE, encode_observation};
@@ -148,6 +148,16 @@ fn against_the_simulator() -> CaseResult {
             .map_err(|e| e.to_string())?;
         let tf = TfListener::new(&node, 30.0).map_err(|e| e.to_string())?;
         let mut sim = start_sim("8.0")?;
+        // The check looks up the robot's pose at every map cycle's stamp in this listener, so
+        // it must hear /tf before the node's first cycle: on a loaded machine this listener can
+        // match the simulator later than the node does.
+        let deadline = Instant::now() + WAIT;
+        while !tf.has_frame("odom") {
+            if Instant::now() > deadline {
+                return Err(format!("no /tf from the simulator\n{}", sim.report()));
+            }
+            tokio::time::sleep(Duration::from_millis(10)).await;
+        }
         let mut maps = start_local_maps(&["-r", "/people:=/sim/people"])?;
 
         // 150 cycles: 15 s of simulated time, long enough for pedestrians to pass the robot.
