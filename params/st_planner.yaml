@@ -69,6 +69,8 @@ st_planner:
         unknown_is_free: true
         max_expansions: 40000
         inflation_margin_m: 0.05
+        preferred_clearance_m: 0.3
+        clearance_cost: 2.0
       replan:
         tracking_error_m: 0.3
         period_s: 1.0

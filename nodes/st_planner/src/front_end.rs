@@ -1,6 +1,7 @@
 //! Front end: an 8-connected A* path on the local costmap (obstacles inflated by the robot's
-//! half width), shortened by line of sight, cut into waypoints, with an initial time allocation
-//! from a trapezoidal speed profile at `v_th`/`a_th`.
+//! half width, steps dearer closer than `preferred_clearance_m` beyond that), shortened by line
+//! of sight, cut into waypoints, with an initial time allocation from a trapezoidal speed
+//! profile at `v_th`/`a_th`.
 
 use crate::params::StPlannerParams;
 use glam::DVec2;
@@ -66,42 +67,49 @@ impl Ord for Node {
 /// Largest inflation radius in cells accepted (a 1 m half width at 4 mm resolution).
 const MAX_INFLATION_CELLS: f64 = 256.0;
 
-const UNSEEN: u8 = 0;
-const FREE: u8 = 1;
-const BLOCKED: u8 = 2;
-
-/// Occupancy with lazily evaluated inflation.
+/// Occupancy with lazily evaluated inflation and clearance.
 struct Inflated<'a> {
     grid: &'a GridMap<i8>,
     threshold: i8,
     unknown_free: bool,
-    kernel: Vec<(i32, i32)>,
-    cache: Vec<u8>,
+    /// Cell offsets within `preferred_m` of a cell, nearest first, with their distance (m).
+    kernel: Vec<(i32, i32, f64)>,
+    /// Distance from each cell centre to the nearest lethal cell centre, infinite beyond
+    /// `preferred_m` (NaN: not evaluated yet).
+    clearance: Vec<f32>,
+    /// Obstacles closer than this block a cell (the robot's half width plus the margin), m.
+    radius_m: f64,
+    /// Obstacles closer than this make a cell dearer, m.
+    preferred_m: f64,
+    clearance_cost: f64,
     start: DVec2,
-    start_zone_m: f64,
 }
 
 impl<'a> Inflated<'a> {
     fn new(grid: &'a GridMap<i8>, params: &StPlannerParams, start: DVec2) -> Self {
-        let radius = 0.5 * params.footprint.width_m + params.front_end.inflation_margin_m;
-        let r_cells = (radius / grid.resolution_m).ceil() as i32;
+        let radius_m = inflation_radius_m(params);
+        let preferred_m = radius_m + params.front_end.preferred_clearance_m;
+        let r_cells = (preferred_m / grid.resolution_m).ceil() as i32;
         let mut kernel = Vec::new();
-        let lim = radius / grid.resolution_m;
         for dy in -r_cells..=r_cells {
             for dx in -r_cells..=r_cells {
-                if ((dx * dx + dy * dy) as f64).sqrt() <= lim {
-                    kernel.push((dx, dy));
+                let d = f64::from(dx * dx + dy * dy).sqrt() * grid.resolution_m;
+                if d <= preferred_m {
+                    kernel.push((dx, dy, d));
                 }
             }
         }
+        kernel.sort_by(|a, b| a.2.total_cmp(&b.2));
         Self {
             grid,
             threshold: params.front_end.occupied_threshold.clamp(1, 100) as i8,
             unknown_free: params.front_end.unknown_is_free,
             kernel,
-            cache: vec![UNSEEN; grid.width * grid.height],
+            clearance: vec![f32::NAN; grid.width * grid.height],
+            radius_m,
+            preferred_m,
+            clearance_cost: params.front_end.clearance_cost,
             start,
-            start_zone_m: radius,
         }
     }
 
@@ -117,38 +125,58 @@ impl<'a> Inflated<'a> {
         }
     }
 
-    fn blocked(&mut self, ix: i32, iy: i32) -> bool {
+    /// Distance from the cell's centre to the nearest lethal cell's, metres (infinite beyond
+    /// the preferred clearance). The cell must lie in the grid.
+    fn clearance(&mut self, ix: i32, iy: i32) -> f64 {
         let idx = iy as usize * self.grid.width + ix as usize;
-        match self.cache[idx] {
-            FREE => return false,
-            BLOCKED => return true,
-            _ => {}
+        let c = self.clearance[idx];
+        if !c.is_nan() {
+            return f64::from(c);
         }
-        let b = if self.lethal(ix, iy) {
-            true
-        } else if (self.grid.cell_centre(ix as usize, iy as usize) - self.start).length()
-            <= self.start_zone_m
-        {
-            // The robot may already overlap the inflation margin: it must be able to leave.
-            false
-        } else {
-            self.kernel
-                .iter()
-                .any(|&(dx, dy)| self.lethal(ix + dx, iy + dy))
-        };
-        self.cache[idx] = if b { BLOCKED } else { FREE };
-        b
+        let d = self
+            .kernel
+            .iter()
+            .find(|&&(dx, dy, _)| self.lethal(ix + dx, iy + dy))
+            .map_or(f64::INFINITY, |&(_, _, d)| d);
+        self.clearance[idx] = d as f32;
+        d
     }
 
-    /// Whether the straight segment between two points stays in free cells.
-    fn visible(&mut self, a: DVec2, b: DVec2) -> bool {
+    fn blocked(&mut self, ix: i32, iy: i32) -> bool {
+        if self.lethal(ix, iy) {
+            return true;
+        }
+        // The robot may already overlap the inflation margin: it must be able to leave.
+        if (self.grid.cell_centre(ix as usize, iy as usize) - self.start).length() <= self.radius_m
+        {
+            return false;
+        }
+        self.clearance(ix, iy) <= self.radius_m + 1e-6
+    }
+
+    /// Extra cost of a step into the cell, as a multiple of the step's length.
+    fn step_penalty(&mut self, ix: i32, iy: i32) -> f64 {
+        let band = self.preferred_m - self.radius_m;
+        if band <= 0.0 || self.clearance_cost <= 0.0 {
+            return 0.0;
+        }
+        let c = self.clearance(ix, iy);
+        self.clearance_cost * ((self.preferred_m - c) / band).clamp(0.0, 1.0)
+    }
+
+    /// Whether the straight segment between two points stays in free cells no closer to the
+    /// obstacles than `floor_m` (itself capped at the preferred clearance).
+    fn visible(&mut self, a: DVec2, b: DVec2, floor_m: f64) -> bool {
+        let floor =
+            floor_m.min(self.preferred_m) - SHORTCUT_TOLERANCE_CELLS * self.grid.resolution_m;
         let len = (b - a).length();
         let steps = (len / (0.5 * self.grid.resolution_m)).ceil().max(1.0) as usize;
         for k in 0..=steps {
             let p = a + (b - a) * (k as f64 / steps as f64);
             match self.grid.cell_of(p) {
                 Some((ix, iy)) => {
-                    if self.blocked(ix as i32, iy as i32) {
+                    let (ix, iy) = (ix as i32, iy as i32);
+                    if self.blocked(ix, iy) || self.clearance(ix, iy) < floor {
                         return false;
                     }
                 }
@@ -157,6 +185,23 @@ impl<'a> Inflated<'a> {
         }
         true
     }
+
+    /// The clearance of the cell holding `p` (infinite outside the grid).
+    fn clearance_at(&mut self, p: DVec2) -> f64 {
+        match self.grid.cell_of(p) {
+            Some((ix, iy)) => self.clearance(ix as i32, iy as i32),
+            None => f64::INFINITY,
+        }
+    }
+}
+
+/// A straight cut may pass this many cells closer to an obstacle than the A* path's cells
+/// did: a segment crosses cells whose centres lie off the path's.
+const SHORTCUT_TOLERANCE_CELLS: f64 = 0.25;
+
+/// Obstacles are inflated by this, metres: the robot's half width plus the margin.
+fn inflation_radius_m(params: &StPlannerParams) -> f64 {
+    0.5 * params.footprint.width_m + params.front_end.inflation_margin_m
 }
 
 /// A* from `start` to `goal` on `grid`. A goal outside the grid is moved to the nearest point
@@ -175,7 +220,7 @@ pub fn plan_path(
         || grid.width * grid.height > u32::MAX as usize
         || !grid.origin_m.is_finite()
         // The inflation kernel is (2r+1)^2 cells: a grid far finer than the robot is no costmap.
-        || (0.5 * params.footprint.width_m + params.front_end.inflation_margin_m)
+        || (inflation_radius_m(params) + params.front_end.preferred_clearance_m)
             / grid.resolution_m
             > MAX_INFLATION_CELLS
     {
@@ -289,7 +334,7 @@ pub fn plan_path(
             {
                 continue;
             }
-            let ng = g_cost[c] + step * res;
+            let ng = g_cost[c] + step * res * (1.0 + occ.step_penalty(nx, ny));
             if ng < g_cost[ni] {
                 g_cost[ni] = ng;
                 parent[ni] = c as u32;
@@ -380,16 +425,24 @@ fn nearest_free(
     best_overall.map(|(c, _)| c)
 }
 
-/// Greedy line-of-sight shortening: from each kept point, jump to the farthest visible one.
+/// Greedy line-of-sight shortening: from each kept point, jump to the farthest one visible
+/// without coming closer to an obstacle than the A* path between them does.
 fn shorten(occ: &mut Inflated<'_>, raw: &[DVec2]) -> Vec<DVec2> {
     if raw.len() <= 2 {
         return raw.to_vec();
     }
+    let clearance: Vec<f64> = raw.iter().map(|&p| occ.clearance_at(p)).collect();
     let mut out = vec![raw[0]];
     let mut i = 0;
     while i < raw.len() - 1 {
         let mut j = i + 1;
-        while j + 1 < raw.len() && occ.visible(raw[i], raw[j + 1]) {
+        let mut floor = clearance[i].min(clearance[j]);
+        while j + 1 < raw.len() {
+            let f = floor.min(clearance[j + 1]);
+            if !occ.visible(raw[i], raw[j + 1], f) {
+                break;
+            }
+            floor = f;
             j += 1;
         }
         out.push(raw[j]);
@@ -527,6 +580,52 @@ mod tests {
             assert!(d > 0.25, "point {q} at {d} m from the wall");
         }
         assert!(p.points.iter().any(|q| q.y < -3.0));
+    }
+
+    /// The smallest distance to the field's obstacles along the path, metres.
+    fn path_clearance(f: &ShapeField, points: &[DVec2]) -> f64 {
+        let len = polyline_length(points);
+        (0..=400)
+            .map(|k| f.distance_and_gradient_pub(point_at(points, len * k as f64 / 400.0)))
+            .fold(f64::INFINITY, f64::min)
+    }
+
+    /// Scene 3's doorway: a 0.3 m wall with a 1.5 m gap, approached diagonally. A shortest
+    /// path grazes the near jamb at the inflation radius (0.4 m); with the preferred clearance
+    /// it keeps the 0.75 m the door allows, less a cell, and where there is room (an
+    /// isolated box) the full preferred clearance, without a long detour.
+    #[test]
+    fn keeps_the_preferred_clearance_where_there_is_room() {
+        let f = ShapeField::open()
+            .with_box(DVec2::new(-0.15, 0.75), DVec2::new(0.15, 5.0))
+            .with_box(DVec2::new(-0.15, -5.0), DVec2::new(0.15, -0.75));
+        let grid = rasterize(&f, DVec2::new(-5.0, -5.0), 0.1, 100, 100);
+        let (start, goal) = (DVec2::new(-3.0, -2.0), DVec2::new(3.0, 2.0));
+        let centred = plan_path(&params(), &grid, start, goal).expect("plans");
+        assert!(centred.reached_goal);
+        let c = path_clearance(&f, &centred.points);
+        assert!(c > 0.62, "{c} m from a jamb: {:?}", centred.points);
+
+        let mut shortest = params();
+        shortest.front_end.clearance_cost = 0.0;
+        shortest.front_end.preferred_clearance_m = 0.0;
+        let grazing = plan_path(&shortest, &grid, start, goal).expect("plans");
+        let g = path_clearance(&f, &grazing.points);
+        assert!(g < 0.5, "the shortest path keeps {g} m");
+
+        let f = ShapeField::open().with_box(DVec2::new(-0.5, -0.5), DVec2::new(0.5, 0.5));
+        let grid = rasterize(&f, DVec2::new(-5.0, -5.0), 0.1, 100, 100);
+        let p = plan_path(
+            &params(),
+            &grid,
+            DVec2::new(-3.0, 0.2),
+            DVec2::new(3.0, 0.2),
+        )
+        .expect("plans");
+        let c = path_clearance(&f, &p.points);
+        let len = polyline_length(&p.points);
+        assert!(c > 0.6, "{c} m from the box: {:?}", p.points);
+        assert!(len < 7.0, "a {len} m detour");
     }
 
     #[test]

@@ -147,6 +147,15 @@ pub struct FrontEndParams {
     pub max_expansions: i64,
     /// Extra clearance added to the robot's half width when inflating obstacles, metres.
     pub inflation_margin_m: f64,
+    /// Clearance beyond the inflation the path keeps where there is room, metres: A* pays
+    /// extra for cells closer than this to the inflated obstacles, and line-of-sight
+    /// shortening never brings the path closer to them than the A* path was (up to this).
+    /// Without it the path grazes every corner at the inflation margin, a few millimetres
+    /// outside the planner's collision margin by the covering circles.
+    pub preferred_clearance_m: f64,
+    /// Extra cost per metre of a step at no preferred clearance at all, as a multiple of its
+    /// length (falling linearly to 0 at `preferred_clearance_m`); 0 plans shortest paths.
+    pub clearance_cost: f64,
 }
 
 impl Default for FrontEndParams {
@@ -156,6 +165,8 @@ impl Default for FrontEndParams {
             unknown_is_free: true,
             max_expansions: 40_000,
             inflation_margin_m: 0.05,
+            preferred_clearance_m: 0.3,
+            clearance_cost: 2.0,
         }
     }
 }
@@ -391,6 +402,13 @@ impl NodeParams for StPlannerParams {
             0.0,
             2.0,
         )?;
+        check_range(
+            "front_end.preferred_clearance_m",
+            fe.preferred_clearance_m,
+            0.0,
+            2.0,
+        )?;
+        check_range("front_end.clearance_cost", fe.clearance_cost, 0.0, 100.0)?;
 
         let r = &self.replan;
         check_positive("replan.tracking_error_m", r.tracking_error_m)?;
