@@ -630,6 +630,9 @@ fn decode_hex<M: RosMessage>(line: &str, prefix: &str) -> Result<M, String> {
 
 const COUNT: usize = 5;
 
+/// More than one heartbeat period of an idle RustDDS writer (1 s).
+const HEARTBEAT_WAIT: Duration = Duration::from_millis(1500);
+
 fn swan_to_cyclone<M: RosMessage + PartialEq>(
     ty: &str,
     topic: &str,
@@ -650,6 +653,12 @@ fn swan_to_cyclone<M: RosMessage + PartialEq>(
         // Our side has matched Cyclone's reader; its side must have matched us too, or the
         // first samples are not for it (volatile durability).
         sub.wait_for_stderr("matched", WAIT)?;
+        // And it should have heard a heartbeat from our writer: that is when a reliable reader
+        // syncs with a writer, and a volatile one may take whatever came before as history it
+        // need not repair (sample 0 went missing now and then, never a later one). An idle
+        // RustDDS writer heartbeats once a second (`HEARTBEAT_PERIOD_SLOW`); neither side has
+        // an API to see that happen.
+        tokio::time::sleep(HEARTBEAT_WAIT).await;
         for m in &sent {
             publisher
                 .publish(m.clone())
