@@ -132,26 +132,7 @@ pub struct FootprintModel {
     pub polygon_normals: Vec<DVec2>,
     /// Circumradius over radius of a person's shape (1 for the disc).
     pub person_reach_factor: f64,
-    /// Points on the rectangle's outline, corners included, at most
-    /// [`OUTLINE_SPACING_M`] apart: (along the heading from the flat output, to its left), m.
-    pub outline_m: Vec<DVec2>,
-    /// How far the covering circles reach beyond the rectangle at most (ahead of its ends,
-    /// on the centre line), metres.
-    pub circle_excess_m: f64,
 }
-
-/// The smaller of two values; NaN if either is.
-fn min_or_nan(a: f64, b: f64) -> f64 {
-    if a.is_nan() || b.is_nan() {
-        f64::NAN
-    } else {
-        a.min(b)
-    }
-}
-
-/// Spacing of [`FootprintModel::outline_m`]: a point obstacle between two samples is at most
-/// about 6 mm nearer at 5 cm clearance than the nearer sample says.
-pub const OUTLINE_SPACING_M: f64 = 0.05;
 
 impl FootprintModel {
     pub fn new(params: &StPlannerParams) -> Self {
@@ -181,19 +162,6 @@ impl FootprintModel {
         } else {
             (Vec::new(), Vec::new(), 1.0)
         };
-        let circle_radius_m = (0.25 * step * step + half.y * half.y).sqrt();
-        let corners = [
-            DVec2::new(-f.rear_m, -half.y),
-            DVec2::new(f.front_m, -half.y),
-            DVec2::new(f.front_m, half.y),
-            DVec2::new(-f.rear_m, half.y),
-        ];
-        let mut outline_m = Vec::new();
-        for k in 0..4 {
-            let (a, b) = (corners[k], corners[(k + 1) % 4]);
-            let m = ((b - a).length() / OUTLINE_SPACING_M).ceil().max(1.0) as usize;
-            outline_m.extend((0..m).map(|j| a + (b - a) * (j as f64 / m as f64)));
-        }
         Self {
             centre_offset_m: 0.5 * (f.front_m - f.rear_m),
             half_extent_m: half,
@@ -201,46 +169,11 @@ impl FootprintModel {
             circle_offsets_m: (0..n)
                 .map(|k| -f.rear_m + (k as f64 + 0.5) * step)
                 .collect(),
-            circle_radius_m,
+            circle_radius_m: (0.25 * step * step + half.y * half.y).sqrt(),
             polygon_vertices,
             polygon_normals,
             person_reach_factor,
-            outline_m,
-            circle_excess_m: (circle_radius_m - 0.5 * step).max(circle_radius_m - half.y),
         }
-    }
-
-    /// Clearance of the rectangle at `p` facing `h` from the static obstacles of `field`,
-    /// metres (NaN where the field is). The covering circles give a lower bound cheaply; only
-    /// where that is within their excess of `near_m` is the outline sampled. An obstacle wholly
-    /// inside the outline (a lone return) shows only in the circles, so a body the circles put
-    /// deeper than their excess into an obstacle keeps that value; a path cannot put one
-    /// inside otherwise without crossing the outline at some earlier sample.
-    pub fn static_clearance(
-        &self,
-        field: &dyn DistanceField,
-        p: DVec2,
-        h: DVec2,
-        near_m: f64,
-    ) -> f64 {
-        let circles = self
-            .circle_offsets_m
-            .iter()
-            .map(|&o| field.distance_and_gradient(p + o * h).0 - self.circle_radius_m)
-            .fold(f64::INFINITY, min_or_nan);
-        if circles.is_nan() || circles >= near_m || circles < -self.circle_excess_m {
-            return circles;
-        }
-        let n = DVec2::new(-h.y, h.x);
-        let outline = self
-            .outline_m
-            .iter()
-            .map(|q| field.distance_and_gradient(p + q.x * h + q.y * n).0)
-            .fold(f64::INFINITY, min_or_nan);
-        if outline.is_nan() {
-            return outline;
-        }
-        outline.max(circles)
     }
 
     /// Signed distance between the rectangle at `(p, h)` and a person of radius `radius` at

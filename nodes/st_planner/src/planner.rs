@@ -437,7 +437,7 @@ pub fn first_collision_directed(
         let rel = t - from_s;
         let mut m = margin;
         if escaping.is_some() || k == 0 {
-            let c = static_clearance_at(&fp, field, position, heading, margin.static_m);
+            let c = static_clearance_at(&fp, field, position, heading);
             if k == 0 && c < margin.static_m && c >= ESCAPE_MIN_CLEARANCE_M {
                 escaping = Some(c - GRID_RIPPLE_M);
             } else if escaping.is_some() && c >= margin.static_m {
@@ -474,9 +474,8 @@ pub fn first_collision_directed(
     }
 }
 
-/// How far inside an obstacle (by the body's outline, or by the covering circles where they
-/// put it deeper than they reach beyond the body) a body may start and still plan its way
-/// out, metres.
+/// How far inside an obstacle (by the covering circles, which reach up to a few centimetres
+/// beyond the body's sides) a body may start and still plan its way out, metres.
 const ESCAPE_MIN_CLEARANCE_M: f64 = -0.02;
 
 /// The distance field is bilinear in the distances at 0.1 m cell centres, so along a path
@@ -484,19 +483,17 @@ const ESCAPE_MIN_CLEARANCE_M: f64 = -0.02;
 /// (measured beside the scene-3 door jamb); "never closer than at the start" allows that.
 const GRID_RIPPLE_M: f64 = 0.03;
 
-/// Static clearance of the body at `p` facing `heading`, metres: the rectangle's where it
-/// matters (closer than `near_m` by the covering circles), else the circles' lower bound.
-/// The circles reach up to 0.22 m beyond the front and rear faces; judged by them, a plan past
-/// a jamb fails the margin with the body itself a hand's width clear of it, while the
-/// tracker's stop zone (the rectangle plus its margin) would drive it.
+/// Static clearance of the covering circles with the body at `p` facing `heading`, metres.
 fn static_clearance_at(
     fp: &FootprintModel,
     field: &dyn DistanceField,
     p: DVec2,
     heading: DVec2,
-    near_m: f64,
 ) -> f64 {
-    fp.static_clearance(field, p, heading, near_m)
+    fp.circle_offsets_m
+        .iter()
+        .map(|&o| field.distance_and_gradient(p + o * heading).0 - fp.circle_radius_m)
+        .fold(f64::INFINITY, f64::min)
 }
 
 /// The body along `trajectory` every `collision_check_dt_s` from `from_s` to `end`
@@ -576,14 +573,17 @@ fn collision_at(
             }
         }
     }
-    let d = static_clearance_at(fp, field, p, heading, margin.static_m);
-    if d < margin.static_m || d.is_nan() {
-        return Some(Collision {
-            time_s: rel,
-            clearance_m: d,
-            with_person: None,
-            position_m: p,
-        });
+    for &o in &fp.circle_offsets_m {
+        let (dist, _) = field.distance_and_gradient(p + o * heading);
+        let d = dist - fp.circle_radius_m;
+        if d < margin.static_m || dist.is_nan() {
+            return Some(Collision {
+                time_s: rel,
+                clearance_m: d,
+                with_person: None,
+                position_m: p,
+            });
+        }
     }
     None
 }
@@ -1410,20 +1410,9 @@ fn back_out(
     best.map(|(_, tr)| tr)
 }
 
-/// Static clearance of the body at `pose` ([`static_clearance_at`], exact near the margin).
-fn static_clearance(
-    params: &StPlannerParams,
-    fp: &FootprintModel,
-    field: &dyn DistanceField,
-    pose: Pose2,
-) -> f64 {
-    static_clearance_at(
-        fp,
-        field,
-        pose.position(),
-        pose.heading(),
-        params.replan.collision_margin_m,
-    )
+/// Static clearance of the footprint's covering circles at `pose`, metres.
+fn static_clearance(fp: &FootprintModel, field: &dyn DistanceField, pose: Pose2) -> f64 {
+    static_clearance_at(fp, field, pose.position(), pose.heading())
 }
 
 /// Whether backing along the arc keeps clear of static obstacles. The covering circles reach a
@@ -1438,13 +1427,13 @@ fn backs_out_clear(
     curvature: f64,
     length: f64,
 ) -> bool {
-    let c0 = static_clearance(params, fp, field, start);
+    let c0 = static_clearance(fp, field, start);
     let floor = c0.min(params.replan.collision_margin_m) - GRID_RIPPLE_M;
     let steps = ((length / 0.02).ceil() as usize).max(1);
     let mut c = c0;
     for k in 1..=steps {
         let pose = recovery::back_out_pose(start, curvature, length * k as f64 / steps as f64);
-        c = static_clearance(params, fp, field, pose);
+        c = static_clearance(fp, field, pose);
         if c.is_nan() || c < floor - 1e-9 {
             return false;
         }

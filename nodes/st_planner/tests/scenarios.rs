@@ -7,7 +7,7 @@ use swan_common::{
 };
 use swan_st_planner::cost::MovingDisc;
 use swan_st_planner::fields::{ShapeField, rasterize};
-use swan_st_planner::planner::{PlanSource, first_collision, first_collision_directed};
+use swan_st_planner::planner::{PlanSource, first_collision};
 use swan_st_planner::{
     FailureReason, Goal, Planner, PlannerInput, PlannerState, ReplanReason, RobotState,
     StPlannerParams,
@@ -178,26 +178,24 @@ fn line(from: DVec2, to: DVec2, seconds: f64) -> PolyTrajectory {
 
 #[test]
 fn a_body_starting_just_inside_the_margin_may_plan_its_way_out_but_not_closer_or_along() {
-    // A wall whose face is at y = 1.0; the robot faces +x, its side 1 cm from the wall: inside
-    // the 0.05 m margin. (The covering circles, 0.39 m in radius, would put it 4 cm closer;
-    // the check judges the body's outline where the circles come near.)
+    // A wall whose face is at y = 1.0; the robot faces +x. With the covering circles (0.39 m
+    // radius) at y = 0.6 the circles' clearance is 0.01 m, inside the 0.05 m margin.
     let params = StPlannerParams::default();
     let field = ShapeField::open().with_box(DVec2::new(-5.0, 1.0), DVec2::new(5.0, 3.0));
-    let half_width = 0.5 * params.footprint.width_m;
-    let y0 = 1.0 - half_width - 0.01;
+    let fp = swan_st_planner::cost::FootprintModel::new(&params);
+    let y0 = 1.0 - fp.circle_radius_m - 0.01;
     let start = DVec2::new(0.0, y0);
     let check = |tr: &PolyTrajectory| first_collision(&params, tr, 0.0, 3.0, DVec2::X, &[], &field);
-    // Away from the wall, forwards at a slant (which swings the rear corner 2 cm closer at
-    // once): out of the margin, accepted.
-    let away = line(start, DVec2::new(2.0, y0 - 0.2), 2.0);
+    // Away from the wall, forwards at a slant: out of the margin, accepted.
+    let away = line(start, DVec2::new(2.0, y0 - 0.5), 2.0);
     assert!(check(&away).is_none(), "{:?}", check(&away));
     // Along the wall: never leaves the margin, rejected (at its end).
     let along = line(start, DVec2::new(2.0, y0), 2.0);
     let c = check(&along).expect("never out of the margin");
     assert!(c.time_s > 1.9 && c.with_person.is_none(), "{c:?}");
-    // Toward the wall (3 cm from it; the slant alone takes the front corner 4 cm closer):
-    // rejected where it gets closer than the start less the grid ripple.
-    let start3 = DVec2::new(0.0, 1.0 - half_width - 0.03);
+    // Toward the wall (3 cm inside the margin; the slant alone takes the front circle 3.4 cm
+    // closer): rejected where it gets closer than the start less the grid ripple.
+    let start3 = DVec2::new(0.0, 1.0 - fp.circle_radius_m - 0.03);
     let toward = line(start3, DVec2::new(2.0, start3.y + 0.1), 2.0);
     let c = check(&toward).expect("closer than the start");
     assert!(
@@ -205,35 +203,13 @@ fn a_body_starting_just_inside_the_margin_may_plan_its_way_out_but_not_closer_or
         "{c:?}"
     );
     // Deeper than the escape floor (5 cm in): every plan fails, away or not.
-    let deep = DVec2::new(0.0, 1.0 - half_width + 0.05);
+    let deep = DVec2::new(0.0, 1.0 - fp.circle_radius_m + 0.05);
     let out = line(deep, DVec2::new(2.0, deep.y - 0.8), 2.0);
     assert!(check(&out).is_some());
     // Outside the margin the plain rule holds: a plan that enters it is rejected.
     let clear = DVec2::new(0.0, 0.0);
-    let into = line(clear, DVec2::new(2.0, 1.0 - half_width - 0.02), 2.0);
+    let into = line(clear, DVec2::new(2.0, 1.0 - fp.circle_radius_m - 0.02), 2.0);
     assert!(check(&into).is_some());
-    // Where the circles reach beyond the body, the body decides: nose 3 cm from a wall ahead,
-    // where the front circle overlaps it by 19 cm (deeper than the escape floor: by the
-    // circles, every plan would fail), backing away is accepted and driving on is not.
-    let ahead = ShapeField::open().with_box(DVec2::new(1.0, -5.0), DVec2::new(3.0, 5.0));
-    let nose = DVec2::new(1.0 - params.footprint.front_m - 0.03, 0.0);
-    let fp = swan_st_planner::cost::FootprintModel::new(&params);
-    let circles = fp
-        .circle_offsets_m
-        .iter()
-        .map(|&o| ahead.distance_and_gradient(nose + o * DVec2::X).0 - fp.circle_radius_m)
-        .fold(f64::INFINITY, f64::min);
-    assert!(
-        circles < -0.15,
-        "the front circle overlaps the wall by {circles}"
-    );
-    let check = |tr: &PolyTrajectory| first_collision(&params, tr, 0.0, 3.0, DVec2::X, &[], &ahead);
-    let on = line(nose, nose + DVec2::new(0.5, 0.0), 2.0);
-    assert!(check(&on).is_some());
-    let back = line(nose, nose - DVec2::new(0.5, 0.0), 2.0);
-    let back_check =
-        first_collision_directed(&params, &back, 0.0, 3.0, DVec2::X, &[], &ahead, true);
-    assert!(back_check.is_none(), "{back_check:?}");
 }
 
 #[test]
