@@ -64,7 +64,7 @@ impl Ord for Node {
     }
 }
 
-/// Largest inflation radius in cells accepted (a 1 m half width at 4 mm resolution).
+/// Largest clearance-kernel radius in cells accepted (1 m at 4 mm resolution).
 const MAX_INFLATION_CELLS: f64 = 256.0;
 
 /// Occupancy with lazily evaluated inflation and clearance.
@@ -88,7 +88,7 @@ struct Inflated<'a> {
 impl<'a> Inflated<'a> {
     fn new(grid: &'a GridMap<i8>, params: &StPlannerParams, start: DVec2) -> Self {
         let radius_m = inflation_radius_m(params);
-        let preferred_m = radius_m + params.front_end.preferred_clearance_m;
+        let preferred_m = preferred_radius_m(params);
         let r_cells = (preferred_m / grid.resolution_m).ceil() as i32;
         let mut kernel = Vec::new();
         for dy in -r_cells..=r_cells {
@@ -204,6 +204,11 @@ fn inflation_radius_m(params: &StPlannerParams) -> f64 {
     0.5 * params.footprint.width_m + params.front_end.inflation_margin_m
 }
 
+/// Obstacles closer than this make a step dearer, metres: the clearance kernel's radius.
+fn preferred_radius_m(params: &StPlannerParams) -> f64 {
+    inflation_radius_m(params) + params.front_end.preferred_clearance_m
+}
+
 /// A* from `start` to `goal` on `grid`. A goal outside the grid is moved to the nearest point
 /// inside; a goal in an obstacle to the nearest free cell; an unreachable goal to the reachable
 /// cell closest to it.
@@ -219,10 +224,8 @@ pub fn plan_path(
         || grid.data.len() != grid.width * grid.height
         || grid.width * grid.height > u32::MAX as usize
         || !grid.origin_m.is_finite()
-        // The inflation kernel is (2r+1)^2 cells: a grid far finer than the robot is no costmap.
-        || (inflation_radius_m(params) + params.front_end.preferred_clearance_m)
-            / grid.resolution_m
-            > MAX_INFLATION_CELLS
+        // The clearance kernel is (2r+1)^2 cells: a grid far finer than the robot is no costmap.
+        || preferred_radius_m(params) / grid.resolution_m > MAX_INFLATION_CELLS
     {
         return Err(FrontEndError::BadGrid {
             width: grid.width,
