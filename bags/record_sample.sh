@@ -7,7 +7,7 @@
 #
 # RTF: the simulator's real_time_factor (and the /cmd_vel player's rate); 1 for the samples.
 #
-# Needs target/.../swan-bag and headless_sim built (cargo build -p swan-ros --bin swan-bag
+# Needs target/.../swan-bag and headless_sim built (cargo build -p swan --bin swan-bag
 # --bin headless_sim) and the test python (export SWAN_PYTHON=$(tools/python-env.sh)).
 set -euo pipefail
 out=$1 scene=$2 seed=$3 secs=$4 speed=$5 yaw=$6

@@ -8,7 +8,7 @@ files (relative to params/), the override keys with a representative value (a li
 `default_value` of the `LaunchConfiguration` it names, declared in that file or in
 swan_nuc_stack.py), and the remapping sources. Exits 1 with a message on anything it cannot
 read statically: the launch files must keep executables and params files literal so
-`nodes/ros/tests/launch_files.rs` can check them against the binaries.
+`nodes/swan/tests/launch_files.rs` can check them against the binaries.
 """
 
 import ast

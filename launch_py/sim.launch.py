@@ -1,6 +1,6 @@
 """The whole stack against the headless simulator, each node its own process.
 
-    cargo build --release -p swan-ros
+    cargo build --release -p swan
     ros2 launch launch_py/sim.launch.py scene:=test3_indoor real_time_factor:=3.0
 
 The same set of processes as `swan sim` (which also supervises them, records a bag and draws

@@ -1,10 +1,10 @@
 """Shared pieces of Swan's ROS 2 launch files (imported by the *.launch.py beside it).
 
-Every Swan node is a cargo-built binary of the `swan-ros` crate, not a ROS package, so the
+Every Swan node is a cargo-built binary of the `swan` crate, not a ROS package, so the
 launch files start them with `Node(executable=<path>)` and no `package` (launch_ros then runs
 the binary directly). `swan_node()` is the one way the launch files make such a node: the
 executable's name and the params files are plain strings there, so
-`launch_py/check_launch_files.py` can list them statically and `nodes/ros/tests/launch_files.rs`
+`launch_py/check_launch_files.py` can list them statically and `nodes/swan/tests/launch_files.rs`
 checks each binary exists and accepts its params (`--check-params`).
 """
 

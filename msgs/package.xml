@@ -5,7 +5,7 @@
   <version>0.1.0</version>
   <description>
     Messages of the Swan crowd-navigation stack: the weight policy's planner weights, the
-    planner's polynomial trajectories and status, and the simulator's episode events.
+    planner's polynomial trajectories and status, and the simulator's episode events and metrics.
   </description>
   <maintainer email="swan@example.invalid">Swan maintainers</maintainer>
   <license>Apache-2.0</license>
@@ -14,6 +14,7 @@
   <buildtool_depend>rosidl_default_generators</buildtool_depend>
 
   <depend>builtin_interfaces</depend>
+  <depend>geometry_msgs</depend>
   <depend>std_msgs</depend>
 
   <exec_depend>rosidl_default_runtime</exec_depend>

@@ -10,7 +10,7 @@
 # it in a private network namespace instead. `tools/run.sh --help` lists the options.
 set -euo pipefail
 cd "$(dirname "${BASH_SOURCE[0]}")/.."
-cargo build --release --locked -p swan-ros --bins
+cargo build --release --locked -p swan --bins
 # The ONNX Runtime library for the weight policy (PyPI onnxruntime in the cached environment);
 # a user's own ORT_DYLIB_PATH wins.
 if [ -z "${ORT_DYLIB_PATH:-}" ]; then

@@ -11,4 +11,8 @@ std_msgs/Header header   # stamp: simulation time of the event
 uint32 episode           # episode number, counting from 0 per simulator run
 uint8 kind               # one of the constants above
 float64 value            # meaning depends on kind (see the constants)
-string detail            # free text, e.g. which pedestrian was hit
+string detail            # free text for people, e.g. which pedestrian was hit
+uint64 seed              # the episode's seed
+geometry_msgs/Pose start # the robot's start pose (map frame)
+geometry_msgs/Point goal # the goal (map frame)
+EpisodeMetrics metrics   # the episode's metrics so far (final in END)

@@ -5,7 +5,8 @@
 
 # Where the weights came from (values of `source`).
 uint8 POLICY=0    # output of the learned policy
-uint8 FALLBACK=1  # defaults from params: no policy, a stale policy or a failed inference
+uint8 FALLBACK=1  # the policy cannot speak (no model, stale observation, failed inference): the
+                  # planner uses its own default_weights; the weight fields are NaN (none given)
 uint8 FIXED=2     # set by a user or an evaluation run (fixed-weight baselines)
 
 std_msgs/Header header   # stamp: when the observation the weights answer was taken
@@ -15,4 +16,4 @@ float64 w_yaw_rate       # w_yawrate, on yaw-rate limit violations (1)
 float64 w_static         # w_s, on static-obstacle clearance (1)
 float64 w_dynamic        # w_h, on pedestrian clearance (1)
 uint8 source             # one of POLICY, FALLBACK, FIXED
-string reason            # why this source, e.g. "policy stale for 2.5 s" (empty for POLICY)
+string reason            # why this source, e.g. "maps are 2.5 s old" (empty for POLICY)

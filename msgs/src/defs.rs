@@ -177,6 +177,10 @@ const TABLE: &[(&str, &str)] = &[
         "swan_msgs/EpisodeEvent",
         include_str!("../msg/EpisodeEvent.msg"),
     ),
+    (
+        "swan_msgs/EpisodeMetrics",
+        include_str!("../msg/EpisodeMetrics.msg"),
+    ),
 ];
 
 /// Every `pkg/Type` in the table, in table order.

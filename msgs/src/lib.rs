@@ -4,11 +4,13 @@
 //!
 //! One module per ROS package (`std_msgs::Header`, `sensor_msgs::LaserScan`, ...). Field
 //! names and order are the ROS ones: serde's field order is the CDR order. The crate is
-//! middleware-free; `swan-ros` wraps these types for DDS and converts them to domain types.
+//! middleware-free; `swan-ros` wraps these types for DDS, and [`convert`] turns them into the
+//! domain types of `swan-common` and back, once, at the edge of every node and tool.
 
 pub mod builtin_interfaces;
 mod byte_seq;
 mod cdr;
+pub mod convert;
 mod counted_seq;
 mod decoder;
 pub mod defs;
@@ -128,6 +130,7 @@ macro_rules! for_all_messages {
             $crate::swan_msgs::PolyTrajectory,
             $crate::swan_msgs::PlannerStatus,
             $crate::swan_msgs::EpisodeEvent,
+            $crate::swan_msgs::EpisodeMetrics,
         }
     };
 }

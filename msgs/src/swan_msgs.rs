@@ -135,6 +135,20 @@ pub struct PlannerStatus {
     pub j_dynamic: f64,
     /// The weighted objective the optimiser minimised.
     pub total: f64,
+    /// One of the `PLAN_*` constants.
+    pub plan_source: u8,
+    /// One of the `HOLD_*` constants.
+    pub hold: u8,
+    /// One of the `WEIGHTS_*` constants.
+    pub weights_source: u8,
+    /// The weights in force this cycle.
+    pub w_time: f64,
+    pub w_feasibility: f64,
+    pub w_yaw_rate: f64,
+    pub w_static: f64,
+    pub w_dynamic: f64,
+    /// Failed replans in a row.
+    pub consecutive_failures: u32,
 }
 
 impl PlannerStatus {
@@ -145,6 +159,25 @@ impl PlannerStatus {
     pub const PERIODIC: u8 = 4;
     pub const PLAN_EXHAUSTED: u8 = 5;
     pub const STALLED: u8 = 6;
+
+    pub const PLAN_NONE: u8 = 0;
+    pub const PLAN_UNCHANGED: u8 = 1;
+    pub const PLAN_OPTIMISED: u8 = 2;
+    pub const PLAN_KEPT_PREVIOUS: u8 = 3;
+    pub const PLAN_BRAKING: u8 = 4;
+
+    pub const WEIGHTS_DEFAULT: u8 = 0;
+    pub const WEIGHTS_POLICY: u8 = 1;
+    pub const WEIGHTS_FIXED: u8 = 2;
+    pub const WEIGHTS_POLICY_FALLBACK: u8 = 3;
+    pub const WEIGHTS_TIMEOUT: u8 = 4;
+
+    pub const HOLD_NONE: u8 = 0;
+    pub const HOLD_ODOM: u8 = 1;
+    pub const HOLD_COSTMAP: u8 = 2;
+    pub const HOLD_PEOPLE: u8 = 3;
+    pub const HOLD_GOAL_UNAVAILABLE: u8 = 4;
+    pub const HOLD_CANCELLED: u8 = 5;
 }
 
 /// `swan_msgs/EpisodeEvent`: an event of a simulated episode on `/sim/events`.
@@ -160,8 +193,41 @@ pub struct EpisodeEvent {
     pub kind: u8,
     /// Meaning depends on `kind` (see `msg/EpisodeEvent.msg`).
     pub value: f64,
-    /// Free text.
+    /// Free text for people.
     pub detail: String,
+    /// The episode's seed.
+    pub seed: u64,
+    /// The robot's start pose (map frame).
+    pub start: crate::geometry_msgs::Pose,
+    /// The goal (map frame).
+    pub goal: crate::geometry_msgs::Point,
+    /// The episode's metrics so far (final in END).
+    pub metrics: EpisodeMetrics,
+}
+
+/// `swan_msgs/EpisodeMetrics`: the metrics of one simulated episode.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "proptest", derive(proptest_derive::Arbitrary))]
+pub struct EpisodeMetrics {
+    pub complete: bool,
+    /// s
+    pub time_s: f64,
+    /// m
+    pub distance_m: f64,
+    pub collided: bool,
+    pub active_collisions: u64,
+    pub contact_samples: u64,
+    pub person_contact_samples: u64,
+    pub static_contact_samples: u64,
+    /// m
+    pub min_person_distance_m: f64,
+    pub intimate_intrusions: u64,
+    pub personal_intrusions: u64,
+    /// s
+    pub intimate_time_s: f64,
+    /// s
+    pub personal_time_s: f64,
+    pub invalid_commands: u64,
 }
 
 impl EpisodeEvent {
@@ -182,6 +248,7 @@ crate::ros_message!(PolyPiece, "swan_msgs", "PolyPiece");
 crate::ros_message!(PolyTrajectory, "swan_msgs", "PolyTrajectory");
 crate::ros_message!(PlannerStatus, "swan_msgs", "PlannerStatus");
 crate::ros_message!(EpisodeEvent, "swan_msgs", "EpisodeEvent");
+crate::ros_message!(EpisodeMetrics, "swan_msgs", "EpisodeMetrics");
 
 #[cfg(test)]
 mod tests {
@@ -225,6 +292,31 @@ mod tests {
                 ("PERIODIC", PlannerStatus::PERIODIC.into()),
                 ("PLAN_EXHAUSTED", PlannerStatus::PLAN_EXHAUSTED.into()),
                 ("STALLED", PlannerStatus::STALLED.into()),
+                ("PLAN_NONE", PlannerStatus::PLAN_NONE.into()),
+                ("PLAN_UNCHANGED", PlannerStatus::PLAN_UNCHANGED.into()),
+                ("PLAN_OPTIMISED", PlannerStatus::PLAN_OPTIMISED.into()),
+                (
+                    "PLAN_KEPT_PREVIOUS",
+                    PlannerStatus::PLAN_KEPT_PREVIOUS.into()
+                ),
+                ("PLAN_BRAKING", PlannerStatus::PLAN_BRAKING.into()),
+                ("WEIGHTS_DEFAULT", PlannerStatus::WEIGHTS_DEFAULT.into()),
+                ("WEIGHTS_POLICY", PlannerStatus::WEIGHTS_POLICY.into()),
+                ("WEIGHTS_FIXED", PlannerStatus::WEIGHTS_FIXED.into()),
+                (
+                    "WEIGHTS_POLICY_FALLBACK",
+                    PlannerStatus::WEIGHTS_POLICY_FALLBACK.into()
+                ),
+                ("WEIGHTS_TIMEOUT", PlannerStatus::WEIGHTS_TIMEOUT.into()),
+                ("HOLD_NONE", PlannerStatus::HOLD_NONE.into()),
+                ("HOLD_ODOM", PlannerStatus::HOLD_ODOM.into()),
+                ("HOLD_COSTMAP", PlannerStatus::HOLD_COSTMAP.into()),
+                ("HOLD_PEOPLE", PlannerStatus::HOLD_PEOPLE.into()),
+                (
+                    "HOLD_GOAL_UNAVAILABLE",
+                    PlannerStatus::HOLD_GOAL_UNAVAILABLE.into()
+                ),
+                ("HOLD_CANCELLED", PlannerStatus::HOLD_CANCELLED.into()),
             ])
         );
         assert_eq!(

@@ -29,3 +29,32 @@ impl Person {
             && self.reliability.is_finite()
     }
 }
+
+/// The people of one message (`/people`): their frame and the time their positions refer to.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct PeopleStamped {
+    pub stamp: crate::Time,
+    pub frame_id: String,
+    pub people: Vec<Person>,
+}
+
+impl PeopleStamped {
+    /// The people moved into another frame by `to_target` (`target_T_frame`): positions
+    /// transformed, velocities rotated.
+    pub fn transformed(&self, target_frame: &str, to_target: &crate::Pose2) -> Self {
+        let rot = DVec2::from_angle(to_target.yaw_rad);
+        Self {
+            stamp: self.stamp,
+            frame_id: target_frame.to_string(),
+            people: self
+                .people
+                .iter()
+                .map(|p| Person {
+                    position_m: to_target.transform_point(p.position_m),
+                    velocity_mps: rot.rotate(p.velocity_mps),
+                    ..p.clone()
+                })
+                .collect(),
+        }
+    }
+}

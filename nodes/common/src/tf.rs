@@ -52,6 +52,19 @@ pub struct TfTree {
     pub tolerance_s: f64,
 }
 
+/// Looks up transforms between frames at a time: what a node object needs of tf, whether the
+/// transforms come from a tf listener on DDS or from a tree the in-process stack fills.
+pub trait Transforms {
+    /// The pose of `source` expressed in `target` at time `t` (`target_T_source`).
+    fn lookup(&self, target: &str, source: &str, t: Time) -> Result<Pose2, TfError>;
+}
+
+impl Transforms for TfTree {
+    fn lookup(&self, target: &str, source: &str, t: Time) -> Result<Pose2, TfError> {
+        TfTree::lookup(self, target, source, t)
+    }
+}
+
 impl Default for TfTree {
     fn default() -> Self {
         Self::new(10.0, 0.1)

@@ -14,6 +14,52 @@ pub enum WeightSource {
     Fixed,
 }
 
+impl WeightSource {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            WeightSource::Policy => "policy",
+            WeightSource::Fallback => "fallback",
+            WeightSource::Fixed => "fixed",
+        }
+    }
+}
+
+/// What one `/st_planner/weights` message tells the planner.
+#[derive(Clone, Debug, PartialEq)]
+pub enum WeightsCommand {
+    /// Plan on the policy's weights.
+    Policy(PlannerWeights),
+    /// Plan on weights a user or an evaluation fixed.
+    Fixed(PlannerWeights),
+    /// The policy cannot speak (no model, stale observation, failed inference; `reason` says
+    /// which): plan on the planner's own `default_weights`. One knob for the weights without
+    /// a policy, the planner's, whether the policy says so or falls silent.
+    Fallback { reason: String },
+}
+
+impl WeightsCommand {
+    pub fn source(&self) -> WeightSource {
+        match self {
+            WeightsCommand::Policy(_) => WeightSource::Policy,
+            WeightsCommand::Fixed(_) => WeightSource::Fixed,
+            WeightsCommand::Fallback { .. } => WeightSource::Fallback,
+        }
+    }
+
+    /// The weights to plan on; `None` for a fallback (the planner's defaults).
+    pub fn weights(&self) -> Option<&PlannerWeights> {
+        match self {
+            WeightsCommand::Policy(w) | WeightsCommand::Fixed(w) => Some(w),
+            WeightsCommand::Fallback { .. } => None,
+        }
+    }
+
+    /// The weights checked ([`PlannerWeights::validate`]); a fallback is always valid.
+    pub fn validate(&self) -> Result<(), InvalidWeight> {
+        self.weights().map_or(Ok(()), PlannerWeights::validate)
+    }
+}
+
 /// `w = (w_T, w_f, w_yawrate, w_s, w_h)`: time, feasibility, yaw rate, static and dynamic
 /// obstacle weights. Dimensionless multipliers on the planner's base scales.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -74,7 +120,20 @@ impl PlannerWeights {
 
     /// Weights must be finite and non-negative to define a sensible objective.
     pub fn is_valid(&self) -> bool {
-        self.to_array().iter().all(|w| w.is_finite() && *w >= 0.0)
+        self.validate().is_ok()
+    }
+
+    /// The one check of a weight set (the wire, the params, weights files and the planner all
+    /// call it): every weight finite and >= 0, else the first that is not, by name.
+    pub fn validate(&self) -> Result<(), InvalidWeight> {
+        match Self::NAMES
+            .iter()
+            .zip(self.to_array())
+            .find(|(_, w)| !(w.is_finite() && *w >= 0.0))
+        {
+            Some((name, value)) => Err(InvalidWeight { name, value }),
+            None => Ok(()),
+        }
     }
 
     /// The weights a policy action means: `w_i = 10^(ACTION_DECADES * clamp(a_i, -1, 1))`
@@ -88,6 +147,15 @@ impl PlannerWeights {
         }
         Ok(Self::from_array(w))
     }
+}
+
+/// A weight that is NaN, infinite or negative: a negative weight would reward what the
+/// planner should avoid.
+#[derive(Clone, Copy, Debug, PartialEq, thiserror::Error)]
+#[error("weight {name} = {value} is not usable: allowed a finite value >= 0")]
+pub struct InvalidWeight {
+    pub name: &'static str,
+    pub value: f64,
 }
 
 /// How many decades either side of its base a weight can move under a policy action.

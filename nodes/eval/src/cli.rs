@@ -8,28 +8,41 @@ use std::time::Instant;
 
 use anyhow::{Context, bail};
 
-use crate::closed_loop::{LoopParams, Perception};
+use swan_stack::params::find_params_dir;
+use swan_stack::{Navigation, Perception, StackParams};
+
 use crate::metrics::{RunRecord, Summary, summarise};
-use crate::protocol::{self, Protocol};
+use crate::protocol::{self, Protocol, Setup};
 use crate::report;
 
 pub const USAGE: &str = "\
-swan-eval: the paper's evaluation protocol in-process (sim, local maps, planner or DWA, tracker)
+swan eval: the paper's evaluation protocol on the whole stack in process (the node objects the
+robot runs: simulator, perception, local maps, weight policy, planner and tracker, or DWA), on
+the params the nodes read
 
-USAGE: swan-eval [OPTIONS]
-  --scenes LIST      comma-separated built-in scenes (default test1_obstacles,test2_crowd,test3_indoor;
-                     also: training, or a generated world procgen:FAMILY:SEED)
+usage: swan eval [OPTIONS]
+  --scenes LIST      comma-separated scenes: built-in (test1_obstacles,test2_crowd,test3_indoor,
+                     the default; training), a scene file, or a generated world procgen:FAMILY:SEED
   --runs N           runs per scene and method (default 100); seeds are SEED..SEED+N for every method
   --seed SEED        first seed (default 1)
   --methods LIST     all (the paper's six fixed sets + DWA), paper, dwa, a name such as ST(all=1)
                      or ST(w_dynamic=5), or file:PATH.yaml (a weights file), or onnx:PATH.onnx (a policy
                      model, named policy(<stem>)); default all
-  --perception MODE  ground_truth (default) or leg_tracker
+  --perception MODE  ground_truth (default: /sim/people, as the paper) or leg_tracker (as the robot)
+  --navigation MODE  goal (default: the goal straight to the planner, the paper's protocol) or
+                     route (the route planner on the scene's prior map, as `swan sim` runs)
+  --params FILE      a ROS 2 params file on top of the stack's (repeatable, later ones win)
+  --params-dir DIR   where <node>.yaml, stack_sim.yaml and maps/ are (default ./params, else the
+                     repository's)
   --threads N        worker threads (default: all cores)
   --out DIR          results directory (default results/)
   --no-progress      no progress bar on stderr
   --no-plots         no PNG plots or sample runs
-  --time-limit-s T   episode time limit (default 60, the paper's completeness limit)
+  --time-limit-s T   episode time limit (default: the params', 60 s: the paper's completeness limit)
+  -h, --help         this text
+
+The results directory gets table.md, table.csv, runs.csv, contacts.csv, command.txt (the command,
+the seeds, perception, navigation) and params.yaml (the effective params of every node).
 ";
 
 /// Parsed arguments.
@@ -38,7 +51,11 @@ pub struct Args {
     pub protocol: Protocol,
     pub out: PathBuf,
     pub plots: bool,
-    pub time_limit_s: f64,
+    /// `None`: the params' own.
+    pub time_limit_s: Option<f64>,
+    /// `--params FILE...`, on top of the params folder's files.
+    pub params: Vec<PathBuf>,
+    pub params_dir: Option<PathBuf>,
 }
 
 fn value<'a>(it: &mut impl Iterator<Item = &'a String>, flag: &str) -> anyhow::Result<&'a str> {
@@ -54,11 +71,14 @@ pub fn parse(args: &[String]) -> anyhow::Result<Option<Args>> {
     let mut seed = 1u64;
     let mut methods = "all".to_string();
     let mut perception = Perception::GroundTruth;
+    let mut navigation = Navigation::Goal;
+    let mut params = Vec::new();
+    let mut params_dir = None;
     let mut threads = std::thread::available_parallelism().map_or(1, |n| n.get());
     let mut out = PathBuf::from("results");
     let mut progress = true;
     let mut plots = true;
-    let mut time_limit_s: f64 = 60.0;
+    let mut time_limit_s: Option<f64> = None;
     let mut it = args.iter();
     while let Some(a) = it.next() {
         match a.as_str() {
@@ -79,12 +99,18 @@ pub fn parse(args: &[String]) -> anyhow::Result<Option<Args>> {
             }
             "--methods" => methods = value(&mut it, a)?.to_string(),
             "--perception" => {
-                perception = match value(&mut it, a)? {
-                    "ground_truth" => Perception::GroundTruth,
-                    "leg_tracker" => Perception::LegTracker,
-                    other => bail!("--perception {other}: expected ground_truth or leg_tracker"),
-                }
+                let v = value(&mut it, a)?;
+                perception = Perception::parse(v).with_context(|| {
+                    format!("--perception {v}: expected ground_truth or leg_tracker")
+                })?;
             }
+            "--navigation" => {
+                let v = value(&mut it, a)?;
+                navigation = Navigation::parse(v)
+                    .with_context(|| format!("--navigation {v}: expected goal or route"))?;
+            }
+            "--params" => params.push(PathBuf::from(value(&mut it, a)?)),
+            "--params-dir" => params_dir = Some(PathBuf::from(value(&mut it, a)?)),
             "--threads" => {
                 threads = value(&mut it, a)?
                     .parse()
@@ -97,12 +123,13 @@ pub fn parse(args: &[String]) -> anyhow::Result<Option<Args>> {
             "--no-progress" => progress = false,
             "--no-plots" => plots = false,
             "--time-limit-s" => {
-                time_limit_s = value(&mut it, a)?
+                let t: f64 = value(&mut it, a)?
                     .parse()
                     .context("--time-limit-s must be a number")?;
-                if !(time_limit_s.is_finite() && time_limit_s > 0.0 && time_limit_s <= 3600.0) {
-                    bail!("--time-limit-s {time_limit_s}: allowed (0, 3600]");
+                if !(t.is_finite() && (1.0..=3600.0).contains(&t)) {
+                    bail!("--time-limit-s {t}: allowed [1, 3600]");
                 }
+                time_limit_s = Some(t);
             }
             other => bail!("unknown argument `{other}`\n\n{USAGE}"),
         }
@@ -128,11 +155,14 @@ pub fn parse(args: &[String]) -> anyhow::Result<Option<Args>> {
             first_seed: seed,
             threads,
             perception,
+            navigation,
             progress,
         },
         out,
         plots,
         time_limit_s,
+        params,
+        params_dir,
     }))
 }
 
@@ -157,15 +187,30 @@ pub struct Outcome {
     pub wall_s: f64,
 }
 
+/// The stack's params for a run of `args`: the params folder's simulation files, then
+/// `--params`, then `--time-limit-s`; checked for one robot.
+pub fn setup(args: &Args) -> anyhow::Result<Setup> {
+    let dir = find_params_dir(args.params_dir.as_deref())?;
+    let mut params = StackParams::load_sim(&dir, &args.params)?;
+    if let Some(t) = args.time_limit_s {
+        params.headless_sim.sim.episode.time_limit_s = t;
+    }
+    Ok(Setup {
+        params: Arc::new(params),
+        params_dir: Some(dir),
+    })
+}
+
 /// Runs the protocol and writes the results directory. `command_line` is recorded as given.
 pub fn run(args: &Args, command_line: &str) -> anyhow::Result<Outcome> {
-    let mut params = LoopParams::default();
-    params.sim.episode.time_limit_s = args.time_limit_s;
+    let setup = setup(args)?;
+    let time_limit_s = setup.params.headless_sim.sim.episode.time_limit_s;
     let p = &args.protocol;
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("creating {}", args.out.display()))?;
+    write(&args.out.join("params.yaml"), setup.params.dump()?)?;
     let t0 = Instant::now();
-    let records = protocol::run(p, &params)?;
+    let records = protocol::run(p, &setup)?;
     let wall_s = t0.elapsed().as_secs_f64();
     let method_names: Vec<String> = p.methods.iter().map(|m| m.name.clone()).collect();
     let mut summaries = Vec::new();
@@ -179,10 +224,11 @@ pub fn run(args: &Args, command_line: &str) -> anyhow::Result<Outcome> {
         }
     }
     let mut md = format!(
-        "# Evaluation results\n\n{} runs per scene and method, time limit {} s, perception {}, {} threads, {:.1} s wall.\n\n",
+        "# Evaluation results\n\n{} runs per scene and method, time limit {} s, perception {}, navigation {}, {} threads, {:.1} s wall.\n\n",
         p.runs,
-        args.time_limit_s,
+        time_limit_s,
         p.perception.as_str(),
+        p.navigation.as_str(),
         p.threads,
         wall_s
     );
@@ -201,13 +247,13 @@ pub fn run(args: &Args, command_line: &str) -> anyhow::Result<Outcome> {
         report::csv(&summaries, &p.scenes, &method_names),
     )?;
     let mut runs_csv = String::from(
-        "scene,method,seed,complete,time_s,distance_m,collided,active_collisions,contact_samples,min_person_distance_m,personal_intrusions,intimate_intrusions,planner_failures,control_cycles,wall_s\n",
+        "scene,method,seed,complete,time_s,distance_m,collided,active_collisions,contact_samples,min_person_distance_m,personal_intrusions,intimate_intrusions,planner_failures,control_cycles,policy_silences,wall_s\n",
     );
     for r in &records {
         let m = &r.metrics;
         let _ = writeln!(
             runs_csv,
-            "{},\"{}\",{},{},{:.3},{:.3},{},{},{},{:.3},{},{},{},{},{:.3}",
+            "{},\"{}\",{},{},{:.3},{:.3},{},{},{},{:.3},{},{},{},{},{},{:.3}",
             r.scene,
             r.method,
             r.seed,
@@ -222,6 +268,7 @@ pub fn run(args: &Args, command_line: &str) -> anyhow::Result<Outcome> {
             m.intimate_intrusions,
             r.planner_failures,
             r.control_cycles,
+            r.policy_silences,
             r.wall_s
         );
     }
@@ -234,18 +281,26 @@ pub fn run(args: &Args, command_line: &str) -> anyhow::Result<Outcome> {
     write(
         &args.out.join("command.txt"),
         format!(
-            "{command_line}\n\ntime limit: {} s\nscenes: {}\nmethods: {}\nperception: {}\nseeds (every method): {}\nwall: {wall_s:.1} s on {} threads\ngit: {}\n",
-            args.time_limit_s,
+            "{command_line}\n\ntime limit: {} s\nscenes: {}\nmethods: {}\nperception: {}\nnavigation: {}\nparams: {} (effective values in params.yaml)\nseeds (every method): {}\nwall: {wall_s:.1} s on {} threads\ngit: {}\n",
+            time_limit_s,
             p.scenes.join(","),
             method_names.join(","),
             p.perception.as_str(),
+            p.navigation.as_str(),
+            setup
+                .params
+                .files
+                .iter()
+                .map(|f| f.display().to_string())
+                .collect::<Vec<_>>()
+                .join(", "),
             seeds.join(","),
             p.threads,
             git_describe()
         ),
     )?;
     if args.plots {
-        plots(args, &params, &summaries, &method_names)?;
+        plots(args, &setup, &summaries, &method_names)?;
     }
     Ok(Outcome {
         records,
@@ -268,7 +323,7 @@ fn git_describe() -> String {
 
 fn plots(
     args: &Args,
-    params: &LoopParams,
+    setup: &Setup,
     summaries: &[Summary],
     methods: &[String],
 ) -> anyhow::Result<()> {
@@ -304,16 +359,12 @@ fn plots(
         write(&dir.join(format!("bars_{name}.png")), png)?;
     }
     // A sample run per scene and method (the first seed), with the weights over time.
-    let mut lp = params.clone();
-    lp.perception = p.perception;
-    lp.record_every_ticks = 5;
-    let lp = Arc::new(lp);
     let seed = p.first_seed;
     let mut jobs = Vec::new();
     for s in &p.scenes {
-        let sim = Arc::new(protocol::scene_sim(s, &lp)?);
+        let scene = Arc::new(protocol::scene(s, setup, p.navigation)?);
         for m in &p.methods {
-            jobs.push((s.clone(), m.clone(), Arc::clone(&sim)));
+            jobs.push((Arc::clone(&scene), m.clone()));
         }
     }
     // Spread over the worker threads like the protocol; files are written by each worker.
@@ -322,10 +373,10 @@ fn plots(
     std::thread::scope(|scope| {
         for _ in 0..p.threads.max(1).min(jobs.len().max(1)) {
             scope.spawn(|| {
-                while let Some((s, m, sim)) =
+                while let Some((scene, m)) =
                     jobs.get(next.fetch_add(1, std::sync::atomic::Ordering::SeqCst))
                 {
-                    if let Err(e) = sample_run(&dir, Arc::clone(sim), Arc::clone(&lp), s, m, seed)
+                    if let Err(e) = sample_run(&dir, setup, p, scene, m, seed)
                         && let Ok(mut errs) = errors.lock()
                     {
                         errs.push(e);
@@ -344,26 +395,26 @@ fn plots(
 /// One sample run's pictures: the episode and the weights over time.
 fn sample_run(
     dir: &Path,
-    sim: Arc<swan_sim::sim::Sim>,
-    lp: Arc<LoopParams>,
-    s: &str,
+    setup: &Setup,
+    p: &Protocol,
+    scene: &protocol::Scene,
     m: &protocol::Method,
     seed: u64,
 ) -> anyhow::Result<()> {
-    let (_, ep) = protocol::run_one(sim, lp, s, m, seed)
-        .with_context(|| format!("sample run {s} / {} / seed {seed}", m.name))?;
-    let pic = ep.track().picture(
-        ep.sim().world(),
-        &ep.sim().params().robot.footprint,
-        Some(ep.sim_state()),
+    let (_, st) = protocol::run_one(setup, scene, m, seed, p.perception, p.navigation, 5)
+        .with_context(|| format!("sample run {} / {} / seed {seed}", scene.name, m.name))?;
+    let pic = st.track().picture(
+        st.sim().world(),
+        &st.sim().params().robot.footprint,
+        Some(st.sim_state()),
         10,
     );
-    let base = format!("{}_{}", slug(s), slug(&m.name));
+    let base = format!("{}_{}", slug(&scene.name), slug(&m.name));
     write(
         &dir.join(format!("sample_{base}.png")),
         pic.rasterise(20.0)?.to_png()?,
     )?;
-    let w = report::weights_plot(&ep.stats().actions, ep.metrics().time_s);
+    let w = report::weights_plot(&st.stats().actions, st.metrics().time_s);
     write(
         &dir.join(format!("weights_{base}.png")),
         w.rasterise(10.0)?.to_png()?,

@@ -1,13 +1,10 @@
-//! Swan's evaluation harness: the in-process closed loop ([`closed_loop`]) of the cores the
-//! nodes run, the DWA baseline ([`dwa`]), the paper's protocol ([`protocol`]), metrics with
-//! Wilson intervals ([`metrics`]), the tables and plots of a results directory ([`report`]),
-//! and the reinforcement-learning environment of the weights policy ([`rl`]).
+//! Swan's evaluation harness: the paper's protocol ([`protocol`]) over the in-process stack
+//! (`swan_stack::Stack`, the node objects the robot runs, on the params files the nodes read),
+//! metrics with Wilson intervals ([`metrics`]), the tables and plots of a results directory
+//! ([`report`]), and the reinforcement-learning environment of the weight policy ([`rl`]).
 
 pub mod cli;
-pub mod closed_loop;
-pub mod dwa;
 pub mod metrics;
-pub mod onnx_source;
 pub mod protocol;
 pub mod report;
 pub mod rl;

@@ -3,7 +3,7 @@
 use serde::{Deserialize, Serialize};
 use swan_sim::sim::EpisodeMetrics;
 
-use crate::closed_loop::ContactRecord;
+use swan_stack::ContactRecord;
 
 /// One run's outcome.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -21,6 +21,9 @@ pub struct RunRecord {
     pub wall_s: f64,
     /// Every contact of the run, in the order they began.
     pub contacts: Vec<ContactRecord>,
+    /// Policy periods in which the policy could not speak (stale or missing observation): the
+    /// planner's defaults held then, as on the robot.
+    pub policy_silences: u64,
 }
 
 /// A rate with its 95 % Wilson score interval.
@@ -157,6 +160,7 @@ mod tests {
             planning_times_s: vec![0.001, 0.003],
             wall_s: 0.0,
             contacts: Vec::new(),
+            policy_silences: 0,
         }
     }
 

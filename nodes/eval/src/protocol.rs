@@ -1,5 +1,6 @@
 //! The evaluation protocol: scenes x methods x seeds, paired (every method runs the same
-//! seeds), spread over threads, with progress on stderr.
+//! seeds), spread over threads, with progress on stderr. Every run is the in-process stack
+//! (`swan_stack::Stack`) on the params the nodes read, with the method's weights.
 
 use std::collections::BTreeMap;
 use std::io::Write;
@@ -9,61 +10,89 @@ use std::sync::{Arc, Mutex};
 use std::time::Instant;
 
 use serde::Deserialize;
-use swan_common::PlannerWeights;
+use swan_common::{GridMap, PlannerWeights};
 use swan_sim::sim::Sim;
-
-use crate::closed_loop::{
-    Action, Episode, FixedWeights, LoopError, LoopParams, Perception, SourceError, WeightSource,
+use swan_sim::world::World;
+use swan_stack::dwa::DwaWeights;
+use swan_stack::{
+    Action, Controller, Navigation, Perception, Stack, StackConfig, StackError, StackParams,
+    Weights,
 };
-use crate::dwa::DwaWeights;
+use swan_weight_policy::{Policy, PolicyError, PolicyOptions};
+
 use crate::metrics::RunRecord;
-use crate::onnx_source::OnnxPolicy;
+
+/// Where a method's weights come from.
+#[derive(Clone, Debug, PartialEq)]
+pub enum MethodKind {
+    /// The same weights every policy period (a fixed-weight baseline, DWA's defaults).
+    Fixed(Action),
+    /// The `weight_policy` node with this ONNX model (a planner or a DADWA model).
+    Policy {
+        path: PathBuf,
+        controller: Controller,
+    },
+}
 
 /// One method of the table.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Method {
     pub name: String,
-    pub action: Action,
-    /// An ONNX policy that sets the weights every period (`onnx:PATH`); `action` is then the
-    /// weights before its first period. `None`: `action` throughout.
-    pub policy: Option<PathBuf>,
+    pub kind: MethodKind,
 }
 
 impl Method {
-    pub fn source(&self) -> FixedWeights {
-        FixedWeights {
-            name: self.name.clone(),
-            action: self.action,
+    fn fixed(name: impl Into<String>, action: Action) -> Self {
+        Self {
+            name: name.into(),
+            kind: MethodKind::Fixed(action),
         }
     }
+
+    pub fn controller(&self) -> Controller {
+        match &self.kind {
+            MethodKind::Fixed(a) => a.controller(),
+            MethodKind::Policy { controller, .. } => *controller,
+        }
+    }
+
+    /// The weights of one run (a policy's own session, loaded on one intra-op thread).
+    pub fn weights(&self) -> Result<Weights, PolicyError> {
+        Ok(match &self.kind {
+            MethodKind::Fixed(a) => Weights::Fixed(*a),
+            MethodKind::Policy { path, .. } => Weights::Policy(Box::new(load_policy(path)?)),
+        })
+    }
+}
+
+fn load_policy(path: &Path) -> Result<Policy, PolicyError> {
+    let options = PolicyOptions {
+        intra_threads: 1,
+        expect_controller: None,
+    };
+    Policy::load_with(path, None, &options)
 }
 
 /// The paper's six fixed-weight sets: all = 1, then each weight = 5 in turn (others 1).
 pub fn paper_fixed_methods() -> Vec<Method> {
-    let mut out = vec![Method {
-        name: "ST(all=1)".into(),
-        action: Action::Planner(PlannerWeights::uniform(1.0)),
-        policy: None,
-    }];
+    let mut out = vec![Method::fixed(
+        "ST(all=1)",
+        Action::Planner(PlannerWeights::uniform(1.0)),
+    )];
     for (i, n) in PlannerWeights::NAMES.iter().enumerate() {
         let mut a = [1.0; 5];
         a[i] = 5.0;
-        out.push(Method {
-            name: format!("ST({n}=5)"),
-            action: Action::Planner(PlannerWeights::from_array(a)),
-            policy: None,
-        });
+        out.push(Method::fixed(
+            format!("ST({n}=5)"),
+            Action::Planner(PlannerWeights::from_array(a)),
+        ));
     }
     out
 }
 
 /// The DWA baseline with its default weights.
 pub fn dwa_method() -> Method {
-    Method {
-        name: "DWA".into(),
-        action: Action::Dwa(DwaWeights::default()),
-        policy: None,
-    }
+    Method::fixed("DWA", Action::Dwa(DwaWeights::default()))
 }
 
 /// The paper's six plus DWA.
@@ -75,24 +104,28 @@ pub fn all_methods() -> Vec<Method> {
 
 #[derive(Debug, thiserror::Error)]
 pub enum ProtocolError {
-    #[error("unknown scene `{0}` (built-in: training, test1_obstacles, test2_crowd, test3_indoor)")]
+    #[error(
+        "unknown scene `{0}` (built-in: training, test1_obstacles, test2_crowd, test3_indoor; a scene file; procgen:FAMILY:SEED)"
+    )]
     UnknownScene(String),
-    #[error("scene `{scene}`: {source}")]
-    Scene {
-        scene: String,
-        source: swan_sim::world::SceneError,
-    },
+    #[error("scene `{scene}`: {message}")]
+    Scene { scene: String, message: String },
     #[error("scene `{scene}`: {source}")]
     Sim {
         scene: String,
         source: swan_sim::sim::SimError,
+    },
+    #[error("scene `{scene}`: its prior map: {source}")]
+    PriorMap {
+        scene: String,
+        source: swan_route_planner::MapError,
     },
     #[error("{scene} / {method} / seed {seed}: {source}")]
     Run {
         scene: String,
         method: String,
         seed: u64,
-        source: Box<LoopError>,
+        source: Box<RunError>,
     },
     #[error(
         "unknown method `{0}` (all, paper, dwa, ST(all=1), ST(w_time=5), ..., file:PATH.yaml or onnx:PATH.onnx)"
@@ -100,8 +133,17 @@ pub enum ProtocolError {
     UnknownMethod(String),
     #[error("weights file {path}: {message}")]
     WeightsFile { path: String, message: String },
-    #[error("{message}")]
+    #[error("policy model {path}: {message}")]
     PolicyModel { path: String, message: String },
+}
+
+/// Why one run could not be made or finished.
+#[derive(Debug, thiserror::Error)]
+pub enum RunError {
+    #[error(transparent)]
+    Stack(#[from] StackError),
+    #[error("policy model: {0}")]
+    Policy(#[from] PolicyError),
 }
 
 /// A user's weights file: `name` (optional) and either the planner's five weights or DWA's.
@@ -127,39 +169,54 @@ pub fn load_weights_file(path: &Path) -> Result<Method, ProtocolError> {
     let text = std::fs::read_to_string(path).map_err(|e| err(e.to_string()))?;
     let f: WeightsFile = serde_yaml_ng::from_str(&text).map_err(|e| err(e.to_string()))?;
     let action = match (f.planner, f.dwa) {
-        (Some(w), None) => Action::Planner(w),
-        (None, Some(w)) => Action::Dwa(w),
+        (Some(w), None) => {
+            w.validate().map_err(|e| err(e.to_string()))?;
+            Action::Planner(w)
+        }
+        (None, Some(w)) => {
+            if !w.to_array().iter().all(|v| v.is_finite() && *v >= 0.0) {
+                return Err(err(format!(
+                    "weights {:?} must be finite and non-negative",
+                    w.to_array()
+                )));
+            }
+            Action::Dwa(w)
+        }
         _ => return Err(err("give exactly one of `planner` and `dwa`".into())),
     };
-    if !action.values().iter().all(|w| w.is_finite() && *w >= 0.0) {
-        return Err(err(format!(
-            "weights {:?} must be finite and non-negative",
-            action.values()
-        )));
-    }
     let name = f.name.unwrap_or_else(|| {
         path.file_stem()
             .map(|s| s.to_string_lossy().into_owned())
             .unwrap_or_else(|| "file".into())
     });
-    Ok(Method {
-        name,
-        action,
-        policy: None,
-    })
+    Ok(Method::fixed(name, action))
+}
+
+/// `policy(<file stem>)`, a policy method's name in tables.
+pub fn policy_name(path: &Path) -> String {
+    let stem = path
+        .file_stem()
+        .map_or_else(|| "onnx".into(), |s| s.to_string_lossy().into_owned());
+    format!("policy({stem})")
 }
 
 /// An ONNX policy method (`onnx:PATH`), named `policy(<file stem>)`. The model is loaded once
 /// here to refuse a bad one before any run (each run loads its own session).
 pub fn onnx_method(path: &Path) -> Result<Method, ProtocolError> {
-    let p = OnnxPolicy::load(path).map_err(|e| ProtocolError::PolicyModel {
+    let p = load_policy(path).map_err(|e| ProtocolError::PolicyModel {
         path: path.display().to_string(),
         message: e.to_string(),
     })?;
+    let controller = match p.controller() {
+        swan_weight_policy::Controller::Planner => Controller::Planner,
+        swan_weight_policy::Controller::Dwa => Controller::Dwa,
+    };
     Ok(Method {
-        name: OnnxPolicy::name_for(path),
-        action: p.initial_action(),
-        policy: Some(path.to_path_buf()),
+        name: policy_name(path),
+        kind: MethodKind::Policy {
+            path: path.to_path_buf(),
+            controller,
+        },
     })
 }
 
@@ -199,6 +256,7 @@ pub struct Protocol {
     pub first_seed: u64,
     pub threads: usize,
     pub perception: Perception,
+    pub navigation: Navigation,
     pub progress: bool,
 }
 
@@ -208,55 +266,143 @@ impl Protocol {
     }
 }
 
-/// Builds the simulator of a built-in scene.
-pub fn scene_sim(scene: &str, params: &LoopParams) -> Result<Sim, ProtocolError> {
-    let world = swan_sim::scenes::builtin(scene)
-        .ok_or_else(|| ProtocolError::UnknownScene(scene.to_string()))?
-        .map_err(|source| ProtocolError::Scene {
-            scene: scene.to_string(),
-            source,
-        })?;
-    let mut sp = params.sim.clone();
-    sp.scene_file = format!("builtin:{scene}");
-    Sim::new(sp, world).map_err(|source| ProtocolError::Sim {
+/// What every run of a protocol shares: the stack's params, and where the params came from (the
+/// scenes' prior maps are looked up beside them).
+#[derive(Clone, Debug)]
+pub struct Setup {
+    pub params: Arc<StackParams>,
+    pub params_dir: Option<PathBuf>,
+}
+
+/// A scene as the harness knows it: its world, and its prior map for route navigation.
+#[derive(Debug)]
+pub struct Scene {
+    pub name: String,
+    pub sim: Arc<Sim>,
+    pub prior_map: Option<GridMap<i8>>,
+}
+
+/// The world of `scene`: a scene file, a built-in scene's name, or a generated one
+/// (`procgen:SEED`, `procgen:FAMILY:SEED`).
+pub fn scene_world(scene: &str) -> Result<World, ProtocolError> {
+    swan_sim::scenes::find(scene)
+        .map(|(w, _)| w)
+        .map_err(|e| match e {
+            swan_sim::world::SceneError::Unknown { .. } => {
+                ProtocolError::UnknownScene(scene.to_string())
+            }
+            e => ProtocolError::Scene {
+                scene: scene.into(),
+                message: e.to_string(),
+            },
+        })
+}
+
+/// The simulator of `scene` on the stack's simulator params, and the scene's prior map when
+/// the runs navigate by route.
+pub fn scene(scene: &str, setup: &Setup, navigation: Navigation) -> Result<Scene, ProtocolError> {
+    let world = scene_world(scene)?;
+    let hp = &setup.params.headless_sim;
+    let prior_map = match navigation {
+        Navigation::Goal => None,
+        Navigation::Route => Some(
+            swan_stack::prior::prior_map(
+                setup.params_dir.as_deref(),
+                &swan_sim::scenes::scene_name(scene),
+                &world,
+                &hp.map_frame,
+            )
+            .map_err(|source| ProtocolError::PriorMap {
+                scene: scene.to_string(),
+                source,
+            })?,
+        ),
+    };
+    let mut sp = hp.sim.clone();
+    sp.scene_file = scene.to_string();
+    let sim = Sim::new(sp, world).map_err(|source| ProtocolError::Sim {
         scene: scene.to_string(),
         source,
+    })?;
+    Ok(Scene {
+        name: scene.to_string(),
+        sim: Arc::new(sim),
+        prior_map,
     })
 }
 
-/// Runs one episode to its end; returns the record and the episode (for pictures).
-pub fn run_one(
-    sim: Arc<Sim>,
-    params: Arc<LoopParams>,
-    scene: &str,
+/// The stack of one run: the method's weights and controller, the protocol's perception and
+/// navigation, on the scene.
+#[allow(clippy::too_many_arguments)]
+pub fn stack(
+    setup: &Setup,
+    scene: &Scene,
     method: &Method,
     seed: u64,
-) -> Result<(RunRecord, Episode), LoopError> {
-    let t0 = Instant::now();
-    let mut ep = Episode::new(sim, params, seed, method.action)?;
-    let mut source: Box<dyn WeightSource> = match &method.policy {
-        Some(path) => Box::new(OnnxPolicy::load(path).map_err(|e| {
-            LoopError::Source(SourceError {
-                source_name: method.name.clone(),
-                message: e.to_string(),
-            })
-        })?),
-        None => Box::new(method.source()),
+    perception: Perception,
+    navigation: Navigation,
+    record_every_ticks: u32,
+) -> Result<Stack, RunError> {
+    let config = StackConfig {
+        perception,
+        // DWA has no route follower: it steers for the goal itself.
+        navigation: match method.controller() {
+            Controller::Planner => navigation,
+            Controller::Dwa => Navigation::Goal,
+        },
+        controller: method.controller(),
+        weights: method.weights()?,
+        record_every_ticks,
+        model_failure_is_error: true,
     };
-    ep.run_to_end(source.as_mut())?;
-    let stats = ep.stats();
+    let prior = match config.navigation {
+        Navigation::Route => scene.prior_map.clone(),
+        Navigation::Goal => None,
+    };
+    Ok(Stack::new(
+        Arc::clone(&setup.params),
+        Arc::clone(&scene.sim),
+        seed,
+        config,
+        prior,
+    )?)
+}
+
+/// Runs one episode to its end; returns the record and the stack (for pictures).
+pub fn run_one(
+    setup: &Setup,
+    scene: &Scene,
+    method: &Method,
+    seed: u64,
+    perception: Perception,
+    navigation: Navigation,
+    record_every_ticks: u32,
+) -> Result<(RunRecord, Stack), RunError> {
+    let t0 = Instant::now();
+    let mut st = stack(
+        setup,
+        scene,
+        method,
+        seed,
+        perception,
+        navigation,
+        record_every_ticks,
+    )?;
+    st.run_to_end()?;
+    let stats = st.stats();
     let rec = RunRecord {
-        scene: scene.to_string(),
+        scene: scene.name.clone(),
         method: method.name.clone(),
         seed,
-        metrics: ep.metrics().clone(),
+        metrics: st.metrics().clone(),
         planner_failures: stats.planner_failures,
         control_cycles: stats.control_cycles,
         planning_times_s: stats.planning_times_s.clone(),
         wall_s: t0.elapsed().as_secs_f64(),
         contacts: stats.contacts.clone(),
+        policy_silences: stats.policy_silences,
     };
-    Ok((rec, ep))
+    Ok((rec, st))
 }
 
 fn fmt_secs(s: f64) -> String {
@@ -265,13 +411,10 @@ fn fmt_secs(s: f64) -> String {
 }
 
 /// Runs the protocol; records come back in (scene, method, seed) order.
-pub fn run(protocol: &Protocol, params: &LoopParams) -> Result<Vec<RunRecord>, ProtocolError> {
-    let mut params = params.clone();
-    params.perception = protocol.perception;
-    let params = Arc::new(params);
-    let mut sims = BTreeMap::new();
+pub fn run(protocol: &Protocol, setup: &Setup) -> Result<Vec<RunRecord>, ProtocolError> {
+    let mut scenes = BTreeMap::new();
     for s in &protocol.scenes {
-        sims.insert(s.clone(), Arc::new(scene_sim(s, &params)?));
+        scenes.insert(s.clone(), scene(s, setup, protocol.navigation)?);
     }
     // Jobs ordered seed-major so early progress samples every scene and method.
     let mut jobs = Vec::new();
@@ -297,15 +440,22 @@ pub fn run(protocol: &Protocol, params: &LoopParams) -> Result<Vec<RunRecord>, P
                     let Some((scene, method, seed)) = jobs.get(i) else {
                         break;
                     };
-                    let sim = Arc::clone(&sims[scene]);
-                    let r = run_one(sim, Arc::clone(&params), scene, method, *seed)
-                        .map(|(rec, _)| rec)
-                        .map_err(|source| ProtocolError::Run {
-                            scene: scene.clone(),
-                            method: method.name.clone(),
-                            seed: *seed,
-                            source: Box::new(source),
-                        });
+                    let r = run_one(
+                        setup,
+                        &scenes[scene],
+                        method,
+                        *seed,
+                        protocol.perception,
+                        protocol.navigation,
+                        0,
+                    )
+                    .map(|(rec, _)| rec)
+                    .map_err(|source| ProtocolError::Run {
+                        scene: scene.clone(),
+                        method: method.name.clone(),
+                        seed: *seed,
+                        source: Box::new(source),
+                    });
                     if let Ok(mut res) = results.lock() {
                         res[i] = Some(r);
                     }
@@ -374,11 +524,17 @@ mod tests {
     fn the_papers_methods() {
         let m = all_methods();
         assert_eq!(m.len(), 7);
-        assert_eq!(m[0].action, Action::Planner(PlannerWeights::uniform(1.0)));
         assert_eq!(
-            m[2].action,
-            Action::Planner(PlannerWeights::from_array([1.0, 5.0, 1.0, 1.0, 1.0]))
+            m[0].kind,
+            MethodKind::Fixed(Action::Planner(PlannerWeights::uniform(1.0)))
         );
+        assert_eq!(
+            m[2].kind,
+            MethodKind::Fixed(Action::Planner(PlannerWeights::from_array([
+                1.0, 5.0, 1.0, 1.0, 1.0
+            ])))
+        );
+        assert_eq!(m[6].controller(), Controller::Dwa);
         assert_eq!(m[6].name, "DWA");
         let parsed = parse_methods("ST(all=1),dwa,all").expect("methods");
         assert_eq!(parsed.len(), 7, "duplicates are dropped");
@@ -400,7 +556,10 @@ mod tests {
         .expect("write");
         let m = load_weights_file(&good).expect("loads");
         assert_eq!(m.name, "mine");
-        assert_eq!(m.action.values(), vec![2.0, 1.0, 1.0, 1.0, 3.0]);
+        let MethodKind::Fixed(a) = m.kind else {
+            panic!("fixed weights");
+        };
+        assert_eq!(a.values(), vec![2.0, 1.0, 1.0, 1.0, 3.0]);
         let bad = dir.join("bad.yaml");
         std::fs::write(
             &bad,

@@ -437,6 +437,7 @@ mod tests {
             planning_times_s: vec![0.001],
             wall_s: 0.0,
             contacts: Vec::new(),
+            policy_silences: 0,
         };
         summarise("a", method, &[&r])
     }
@@ -470,9 +471,9 @@ mod tests {
 
     #[test]
     fn contacts_csv_has_one_row_per_contact_and_empty_person_columns_for_walls() {
-        use crate::closed_loop::{ContactRecord, PersonContact};
         use swan_sim::sim::ContactWith;
         use swan_sim::world::StaticId;
+        use swan_stack::{ContactRecord, PersonContact};
         let mut r = RunRecord {
             scene: "a".into(),
             method: "ST(all=1)".into(),
@@ -483,6 +484,7 @@ mod tests {
             planning_times_s: vec![],
             wall_s: 0.0,
             contacts: Vec::new(),
+            policy_silences: 0,
         };
         r.contacts.push(ContactRecord {
             with: ContactWith::Person(3),

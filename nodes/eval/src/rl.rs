@@ -1,10 +1,13 @@
-//! The reinforcement-learning environment of issue 11: the closed loop ([`Episode`]) as a
-//! Gym-style environment, one step per policy period, with the paper's reward and early
-//! termination (section III-C and IV), and a [`VecEnv`] that steps several worlds on threads.
+//! The reinforcement-learning environment: the in-process stack (`swan_stack::Stack`, with the
+//! caller's weights) as a Gym-style environment, one step per policy period, with the paper's
+//! reward and early termination (section III-C and IV), and a [`VecEnv`] that steps several
+//! worlds on threads.
 //!
 //! The contract the training code (train/) and the inference node share:
-//! - observation: `maps`, the [`TENSOR_LEN`] floats of [`ObservationMaps::write_tensor`]
-//!   (`I_s`, `I_p`, 2 x 50 x 50), and `state`, [`KinematicState::to_array`] ([`STATE_LEN`]);
+//! - observation: what the `weight_policy` node builds at each policy tick (one encoder):
+//!   `maps`, the [`TENSOR_LEN`] floats of [`ObservationMaps::write_tensor`] (`I_s`, `I_p`,
+//!   2 x 50 x 50), and `state`, [`swan_local_maps::policy_state`] ([`STATE_LEN`]); zeros for
+//!   the maps before the first ones (the first step) or while they are stale;
 //! - action: [`PLANNER_ACTION_LEN`] values in [-1, 1] mapped by
 //!   [`PlannerWeights::from_action`], or [`DWA_ACTION_LEN`] by [`DwaWeights::from_action`]
 //!   (values outside [-1, 1] are clamped there; NaN or infinite ones are an error);
@@ -15,16 +18,20 @@
 //!
 //! [`ObservationMaps::write_tensor`]: swan_local_maps::ObservationMaps::write_tensor
 
+use std::path::PathBuf;
 use std::sync::Arc;
 
 use swan_common::PlannerWeights;
 use swan_local_maps::{STATE_LEN, TENSOR_LEN};
 use swan_sim::procgen::{self, Family, ProcgenName};
-use swan_sim::sim::{EpisodeStatus, Event, Sim};
+use swan_sim::sim::{EpisodeStatus, Event};
+use swan_stack::dwa::DwaWeights;
+use swan_stack::{
+    Action, Navigation, Observation, Perception, Stack, StackConfig, StackError, StackParams,
+    Weights,
+};
 
-use crate::closed_loop::{Action, Episode, KinematicState, LoopError, LoopParams, Perception};
-use crate::dwa::DwaWeights;
-use crate::protocol::{ProtocolError, scene_sim};
+use crate::protocol::{ProtocolError, Scene, Setup, scene};
 
 /// How many decades a weight moves over the action range (the exported model records it).
 pub use swan_common::ACTION_DECADES;
@@ -66,11 +73,10 @@ impl Controller {
         }
     }
 
-    /// The action of the balanced weights (all zeros: `ST(all = 1)` / DWA's defaults).
-    fn neutral_action(self) -> Action {
+    fn stack_controller(self) -> swan_stack::Controller {
         match self {
-            Controller::Planner => Action::Planner(PlannerWeights::uniform(1.0)),
-            Controller::Dwa => Action::Dwa(DwaWeights::default()),
+            Controller::Planner => swan_stack::Controller::Planner,
+            Controller::Dwa => swan_stack::Controller::Dwa,
         }
     }
 }
@@ -122,9 +128,12 @@ pub struct RlParams {
     pub reward: RewardParams,
     /// Where the planner's people come from (the paper: the simulator's, exact).
     pub perception: Perception,
-    /// The loop (simulator, maps, planner, tracker, DWA); its perception and time limit are
-    /// overridden by the fields above.
-    pub loop_params: LoopParams,
+    /// How the planner gets its goal (the paper: the goal itself).
+    pub navigation: Navigation,
+    /// The stack's params (the files the nodes read); the time limit above overrides theirs.
+    pub stack: Arc<StackParams>,
+    /// Where the params came from (scenes' prior maps are looked up there).
+    pub params_dir: Option<PathBuf>,
 }
 
 impl Default for RlParams {
@@ -137,9 +146,22 @@ impl Default for RlParams {
             time_out_truncates: false,
             reward: RewardParams::default(),
             perception: Perception::GroundTruth,
-            loop_params: LoopParams::default(),
+            navigation: Navigation::Goal,
+            stack: Arc::new(default_stack_params()),
+            params_dir: None,
         }
     }
+}
+
+/// The params the nodes run with in simulation (the repository's `params/`), or the nodes'
+/// defaults where no params folder can be found.
+pub fn default_stack_params() -> StackParams {
+    swan_stack::params::find_params_dir(None)
+        .ok()
+        .and_then(|d| StackParams::load_sim(&d, &[]).ok())
+        .unwrap_or_else(|| {
+            StackParams::load(&[]).unwrap_or_else(|e| unreachable!("the defaults are valid: {e}"))
+        })
 }
 
 impl RlParams {
@@ -180,7 +202,7 @@ pub enum RlError {
     #[error(transparent)]
     Scene(#[from] ProtocolError),
     #[error(transparent)]
-    Loop(#[from] LoopError),
+    Stack(#[from] StackError),
     #[error("action has {got} values; the {controller} controller takes {expected}")]
     ActionLength {
         controller: &'static str,
@@ -206,13 +228,11 @@ pub struct RlObs {
 }
 
 impl RlObs {
-    fn from_observation(o: &crate::closed_loop::Observation) -> Self {
-        let mut maps = vec![0.0; TENSOR_LEN];
-        // The buffer has the length the encoder wants by construction.
-        let _ = o.maps.write_tensor(&mut maps);
+    fn from_observation(o: &Observation) -> Self {
+        debug_assert_eq!(o.maps.len(), TENSOR_LEN);
         Self {
-            maps,
-            state: KinematicState::to_array(&o.kinematics),
+            maps: o.maps.clone(),
+            state: o.state,
         }
     }
 }
@@ -300,11 +320,11 @@ pub fn step_reward(
 #[derive(Debug)]
 pub struct RlEnv {
     params: RlParams,
-    loop_params: Arc<LoopParams>,
-    sim: Arc<Sim>,
+    setup: Setup,
+    scene: Arc<Scene>,
     /// `Some` for a distribution of generated worlds: the family (`None`: drawn per seed).
     distribution: Option<Option<Family>>,
-    episode: Option<Episode>,
+    episode: Option<Stack>,
     seed: u64,
     steps: u32,
     episode_return: f64,
@@ -314,67 +334,82 @@ pub struct RlEnv {
 impl RlEnv {
     pub fn new(params: RlParams) -> Result<Self, RlError> {
         params.validate()?;
-        let lp = Self::loop_params_of(&params);
+        let setup = Self::setup_of(&params);
         let distribution = match procgen::parse_name(&params.scene) {
             Some(Ok(ProcgenName { family, seed: None })) => Some(family),
             Some(Err(message)) => return Err(RlError::BadParam(message)),
             _ => None,
         };
-        let sim = match distribution {
-            // Checked here so a wrong loop parameter fails at construction, not at reset.
-            Some(family) => Self::generated_sim(family, 0, &lp)?,
-            None => scene_sim(&params.scene, &lp)?,
+        let name = match distribution {
+            // Checked here so a wrong parameter fails at construction, not at reset.
+            Some(family) => Self::generated_name(family, 0),
+            None => params.scene.clone(),
         };
-        let mut env = Self::on(params, lp, sim);
-        env.distribution = distribution;
-        Ok(env)
+        let scene = Arc::new(scene(&name, &setup, params.navigation)?);
+        Ok(Self {
+            params,
+            setup,
+            scene,
+            distribution,
+            episode: None,
+            seed: 0,
+            steps: 0,
+            episode_return: 0.0,
+            last_metrics: (0, 0),
+        })
     }
 
-    fn generated_sim(family: Option<Family>, seed: u64, lp: &LoopParams) -> Result<Sim, RlError> {
-        let world = procgen::generate(family, seed);
-        let mut sp = lp.sim.clone();
-        sp.scene_file = world.name.clone();
-        let name = world.name.clone();
-        Ok(Sim::new(sp, world).map_err(|source| ProtocolError::Sim {
-            scene: name,
-            source,
-        })?)
+    fn generated_name(family: Option<Family>, seed: u64) -> String {
+        match family {
+            Some(f) => format!("procgen:{}:{seed}", f.as_str()),
+            None => format!("procgen:{seed}"),
+        }
     }
 
     /// An environment on a world of the caller's (a scene written for a test or an
-    /// experiment) instead of the built-in `params.scene`, which is ignored.
+    /// experiment) instead of `params.scene`, which is ignored.
     pub fn with_world(params: RlParams, world: swan_sim::world::World) -> Result<Self, RlError> {
         params.validate()?;
-        let lp = Self::loop_params_of(&params);
-        let mut sp = lp.sim.clone();
+        let setup = Self::setup_of(&params);
+        let hp = &setup.params.headless_sim;
+        let prior_map = match params.navigation {
+            Navigation::Goal => None,
+            Navigation::Route => {
+                let mut g = swan_sim::prior_map::rasterise(&world, swan_stack::prior::RESOLUTION_M);
+                g.frame_id = hp.map_frame.clone();
+                Some(g)
+            }
+        };
+        let mut sp = hp.sim.clone();
         sp.scene_file = format!("custom:{}", world.name);
         let name = world.name.clone();
-        let sim = Sim::new(sp, world).map_err(|source| ProtocolError::Sim {
-            scene: name,
+        let sim = swan_sim::sim::Sim::new(sp, world).map_err(|source| ProtocolError::Sim {
+            scene: name.clone(),
             source,
         })?;
-        Ok(Self::on(params, lp, sim))
-    }
-
-    fn loop_params_of(params: &RlParams) -> LoopParams {
-        let mut lp = params.loop_params.clone();
-        lp.perception = params.perception;
-        lp.sim.episode.time_limit_s = params.time_limit_s;
-        lp
-    }
-
-    fn on(params: RlParams, lp: LoopParams, sim: Sim) -> Self {
-        let sim = Arc::new(sim);
-        Self {
+        Ok(Self {
+            scene: Arc::new(Scene {
+                name,
+                sim: Arc::new(sim),
+                prior_map,
+            }),
             params,
-            loop_params: Arc::new(lp),
-            sim,
+            setup,
             distribution: None,
             episode: None,
             seed: 0,
             steps: 0,
             episode_return: 0.0,
             last_metrics: (0, 0),
+        })
+    }
+
+    fn setup_of(params: &RlParams) -> Setup {
+        let mut sp = (*params.stack).clone();
+        sp.headless_sim.sim.episode.time_limit_s = params.time_limit_s;
+        Setup {
+            params: Arc::new(sp),
+            params_dir: params.params_dir.clone(),
         }
     }
 
@@ -387,21 +422,31 @@ impl RlEnv {
     }
 
     /// The episode in progress, if any.
-    pub fn episode(&self) -> Option<&Episode> {
+    pub fn episode(&self) -> Option<&Stack> {
         self.episode.as_ref()
     }
 
-    /// Starts the episode of `seed` (the controller starts on the balanced weights) and
-    /// returns its first observation.
+    /// Starts the episode of `seed` and returns its first observation (zero maps: the policy
+    /// acts before the first scan).
     pub fn reset(&mut self, seed: u64) -> Result<RlObs, RlError> {
         if let Some(family) = self.distribution {
-            self.sim = Arc::new(Self::generated_sim(family, seed, &self.loop_params)?);
+            let name = Self::generated_name(family, seed);
+            self.scene = Arc::new(scene(&name, &self.setup, self.params.navigation)?);
         }
-        let ep = Episode::new(
-            Arc::clone(&self.sim),
-            Arc::clone(&self.loop_params),
+        let config = StackConfig {
+            perception: self.params.perception,
+            navigation: self.params.navigation,
+            controller: self.params.controller.stack_controller(),
+            weights: Weights::External,
+            record_every_ticks: 0,
+            model_failure_is_error: true,
+        };
+        let mut ep = Stack::new(
+            Arc::clone(&self.setup.params),
+            Arc::clone(&self.scene.sim),
             seed,
-            self.params.controller.neutral_action(),
+            config,
+            self.scene.prior_map.clone(),
         )?;
         let obs = RlObs::from_observation(&ep.observation());
         self.episode = Some(ep);
@@ -439,7 +484,7 @@ impl RlEnv {
         if ep.done() {
             return Err(RlError::EpisodeOver);
         }
-        let period = ep.step_policy_period(weights)?;
+        let period = ep.run_period(Some(weights))?;
         self.steps += 1;
         let m = ep.metrics();
         let contact_samples = m.contact_samples - self.last_metrics.0;

@@ -1,14 +1,19 @@
-//! The ONNX policy as a weight source (`onnx:PATH`): episodes driven by the fixture models of
-//! `nodes/weight_policy/tests/fixtures`. Needs the ONNX Runtime library (`ORT_DYLIB_PATH` or
-//! the cached test environment, tools/python-env.sh).
+//! The ONNX policy as a method (`onnx:PATH`): runs driven by the `weight_policy` node with the
+//! fixture models of `nodes/weight_policy/tests/fixtures`. Needs the ONNX Runtime library
+//! (`ORT_DYLIB_PATH` or the cached test environment, tools/python-env.sh).
 
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
-use swan_common::PlannerWeights;
-use swan_eval::closed_loop::{Action, Episode, LoopError, LoopParams, WeightSource};
-use swan_eval::onnx_source::OnnxPolicy;
-use swan_eval::protocol::{ProtocolError, parse_methods, run_one, scene_sim};
+use swan_eval::protocol::{
+    Method, MethodKind, ProtocolError, RunError, Setup, parse_methods, run_one, scene,
+};
+use swan_stack::params::find_params_dir;
+use swan_stack::{
+    Action, Controller, Navigation, Perception, Stack, StackConfig, StackError, StackParams,
+    Weights,
+};
+use swan_weight_policy::{Policy, PolicyOutput};
 
 fn fixture(name: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR"))
@@ -16,70 +21,114 @@ fn fixture(name: &str) -> PathBuf {
         .join(name)
 }
 
-fn params() -> Arc<LoopParams> {
-    let mut p = LoopParams::default();
-    p.sim.episode.time_limit_s = 6.0;
-    Arc::new(p)
+fn setup() -> Setup {
+    let dir = find_params_dir(None).expect("the repository's params/");
+    let mut p = StackParams::load_sim(&dir, &[]).expect("params");
+    p.headless_sim.sim.episode.time_limit_s = 6.0;
+    Setup {
+        params: Arc::new(p),
+        params_dir: Some(dir),
+    }
+}
+
+fn method(model: &str) -> Method {
+    let spec = format!("onnx:{}", fixture(model).display());
+    let mut methods = parse_methods(&spec).expect("the fixture is a valid model");
+    assert_eq!(methods.len(), 1);
+    methods.remove(0)
 }
 
 #[test]
-fn an_onnx_method_runs_an_episode_with_the_policys_weights() {
-    let spec = format!("onnx:{}", fixture("planner_valid.onnx").display());
-    let methods = parse_methods(&spec).expect("the fixture is a valid model");
-    assert_eq!(methods.len(), 1);
-    let m = &methods[0];
+fn an_onnx_method_plans_on_the_nodes_decisions_on_the_nodes_observations() {
+    let m = method("planner_valid.onnx");
     assert_eq!(m.name, "policy(planner_valid)");
-    assert_eq!(m.action, Action::Planner(PlannerWeights::default()));
-    let p = params();
-    let sim = Arc::new(scene_sim("test2_crowd", &p).expect("scene"));
-    let (rec, ep) = run_one(sim.clone(), p.clone(), "test2_crowd", m, 2).expect("runs");
+    assert_eq!(m.controller(), Controller::Planner);
+    let setup = setup();
+    let sc = scene("test2_crowd", &setup, Navigation::Goal).expect("scene");
+    let (rec, st) = run_one(
+        &setup,
+        &sc,
+        &m,
+        2,
+        Perception::GroundTruth,
+        Navigation::Goal,
+        0,
+    )
+    .expect("runs");
     assert_eq!(rec.method, "policy(planner_valid)");
-    assert!(ep.done());
-    // The weights in force came from the policy: more than the initial set, and each one is
-    // the policy's action on that period's observation (replayed below).
-    let actions = &ep.stats().actions;
+    assert!(st.done());
+    // The first period has no maps yet: the node cannot speak (the planner's defaults).
+    assert_eq!(rec.policy_silences, 1, "only the first period");
+    let actions = st.stats().actions.clone();
     assert!(actions.len() >= 3, "{actions:?}");
-    assert!(
-        actions[1..]
-            .iter()
-            .all(|(_, w)| w != &PlannerWeights::default().to_array().to_vec())
-    );
-    // Replaying: a fresh episode stepped with a fresh policy gives the same weights.
-    let mut source = OnnxPolicy::load(&fixture("planner_valid.onnx")).expect("loads");
-    let mut replay = Episode::new(sim, p, 2, m.action).expect("episode");
+    // The same run with the policy outside the stack, asked on the observation the stack
+    // hands a training environment at each period: the same weights, at the same times.
+    let mut policy = Policy::load(&fixture("planner_valid.onnx"), None).expect("loads");
+    let mut replay = Stack::new(
+        Arc::clone(&setup.params),
+        Arc::clone(&sc.sim),
+        2,
+        StackConfig::new(Controller::Planner, Weights::External),
+        None,
+    )
+    .expect("stack");
     let mut obs = replay.observation();
-    let mut seen = vec![(0.0, m.action.values())];
     while !replay.done() {
-        let a = source.action(&obs).expect("finite");
-        let t = obs.stamp.as_secs_f64();
-        if seen.last().map(|(_, v)| v) != Some(&a.values()) {
-            seen.push((t, a.values()));
-        }
-        obs = replay.step_policy_period(a).expect("period").observation;
+        let action = match obs.missing {
+            Some(_) => None,
+            None => match policy.infer(&obs.maps, &obs.state).expect("finite") {
+                PolicyOutput::Planner(a) => Some(Action::Planner(
+                    swan_common::PlannerWeights::from_action(&a).expect("finite"),
+                )),
+                PolicyOutput::Dwa(_) => panic!("a planner model"),
+            },
+        };
+        obs = replay.run_period(action).expect("period").observation;
     }
-    assert_eq!(&seen, actions);
+    assert_eq!(replay.stats().actions, actions);
+    assert_eq!(replay.metrics(), st.metrics());
 }
 
 #[test]
 fn a_dwa_model_drives_the_dwa_and_a_nan_model_stops_the_run() {
-    let methods =
-        parse_methods(&format!("onnx:{}", fixture("dwa_valid.onnx").display())).expect("valid");
-    assert!(matches!(methods[0].action, Action::Dwa(_)));
-    let p = params();
-    let sim = Arc::new(scene_sim("test1_obstacles", &p).expect("scene"));
-    let (_, ep) = run_one(sim.clone(), p.clone(), "test1_obstacles", &methods[0], 1).expect("runs");
-    assert!(ep.stats().actions.len() >= 2);
-    assert!(ep.stats().actions[1].1.len() == 4, "DWA weights");
+    let m = method("dwa_valid.onnx");
+    assert!(matches!(
+        m.kind,
+        MethodKind::Policy {
+            controller: Controller::Dwa,
+            ..
+        }
+    ));
+    let setup = setup();
+    let sc = scene("test1_obstacles", &setup, Navigation::Goal).expect("scene");
+    let (_, st) = run_one(
+        &setup,
+        &sc,
+        &m,
+        1,
+        Perception::GroundTruth,
+        Navigation::Goal,
+        0,
+    )
+    .expect("runs");
+    assert!(st.stats().actions.len() >= 2);
+    assert!(st.stats().actions[1].1.len() == 4, "DWA weights");
 
-    let nan = parse_methods(&format!("onnx:{}", fixture("nan_output.onnx").display()))
-        .expect("a NaN model is a valid model");
-    match run_one(sim, p, "test1_obstacles", &nan[0], 1) {
-        Err(LoopError::Source(e)) => {
-            assert!(e.message.contains("not a finite number"), "{e}");
-            assert_eq!(e.source_name, "policy(nan_output)");
+    let nan = method("nan_output.onnx");
+    match run_one(
+        &setup,
+        &sc,
+        &nan,
+        1,
+        Perception::GroundTruth,
+        Navigation::Goal,
+        0,
+    ) {
+        Err(RunError::Stack(StackError::ModelFailure { reason, .. })) => {
+            assert!(reason.contains("not a finite number"), "{reason}");
         }
         other => panic!(
-            "want a source error, got {:?}",
+            "want a model failure, got {:?}",
             other.map(|(r, _)| r.method)
         ),
     }

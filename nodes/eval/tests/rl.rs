@@ -86,7 +86,7 @@ fn a_time_out_ends_the_episode_with_the_penalty() {
 /// axle, 0.85 m to the front bumper, 0.7 m wide), walking it and reappearing at its start:
 /// the crowd's spawn cannot keep them clear of the robot, so they stand in it from the first
 /// physics step, and come back to it while the robot is near its start.
-const INSIDE: &str = include_str!("scenes/person_in_the_robot.yaml");
+const INSIDE: &str = include_str!("../../stack/tests/scenes/person_in_the_robot.yaml");
 
 /// The collision term comes from the contact events of a step: a step with contact samples
 /// costs -50 more than a plain one, -150 if any was active (the robot faster than v_safe),

@@ -29,6 +29,7 @@ pub mod classifier;
 pub mod hungarian;
 pub mod input;
 pub mod metrics;
+pub mod node;
 pub mod params;
 pub mod people;
 pub mod segment;
@@ -39,6 +40,7 @@ pub mod training;
 
 pub use classifier::{LegClassifier, ModelError};
 pub use input::{InputStats, ScanReject};
+pub use node::{LegTrackerNode, LegTrackerNodeParams};
 pub use params::LegTrackerParams;
 
 use input::{CleanScan, OdomBuffer, OdomReject};

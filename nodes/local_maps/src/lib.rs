@@ -23,6 +23,7 @@
 pub mod costmap;
 pub mod cycle;
 pub mod distance;
+pub mod node;
 pub mod observation;
 pub mod params;
 pub mod pipeline;
@@ -31,6 +32,7 @@ pub mod raster;
 pub use costmap::{RollingCostmap, ScanInput, ScanStats};
 pub use cycle::{Cycle, ScanCycle};
 pub use distance::SignedDistanceField;
+pub use node::{LocalMapsNode, LocalMapsNodeParams, MapsOutput};
 pub use observation::{
     BLACK, EncodeStats, GREY, OBS_CELLS, OBS_RESOLUTION_M, ObservationError, ObservationMaps,
     STATE_LEN, TENSOR_LEN, WHITE, encode_observation, encode_observation_into, policy_state,

@@ -157,6 +157,11 @@ impl LocalMapsState {
         &self.observation
     }
 
+    /// The stamp of the last update, if any.
+    pub fn last_stamp(&self) -> Option<Time> {
+        self.last_stamp
+    }
+
     pub fn totals(&self) -> &Totals {
         &self.totals
     }

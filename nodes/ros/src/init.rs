@@ -10,6 +10,9 @@ pub const CHECK_PARAMS: &str = "--check-params";
 /// Program flag: print the effective params as a ROS 2 params file, exit 0; no network.
 pub const DUMP_PARAMS: &str = "--dump-params";
 
+/// Program flag: print the node's usage (its ROS arguments and every parameter), exit 0.
+pub const HELP: &[&str] = &["--help", "-h"];
+
 /// Exit status of `--check-params`/`--dump-params` when the params are invalid.
 pub const EXIT_BAD_PARAMS: i32 = 2;
 
@@ -54,6 +57,16 @@ impl NodeContext {
     /// The program's own arguments (outside `--ros-args`), `--check-params`/`--dump-params` removed.
     pub fn program_args(&self) -> &[String] {
         &self.ros_args.program_args
+    }
+
+    /// For a node that takes no arguments of its own: an error naming the first one given.
+    pub fn no_program_args(&self) -> anyhow::Result<()> {
+        match self.program_args().first() {
+            Some(extra) => anyhow::bail!(
+                "unexpected argument `{extra}` (settings are params: --ros-args -p name:=value; --help lists them)"
+            ),
+            None => Ok(()),
+        }
     }
 
     /// A builder for this node: name, namespace, remaps, `use_sim_time`, signal handling; the
@@ -106,11 +119,18 @@ impl NodeContext {
 /// logging. Touches no network.
 pub fn init_from<P: NodeParams>(
     default_name: &str,
+    about: &str,
     args: impl IntoIterator<Item = String>,
     out: &mut dyn Write,
     err: &mut dyn Write,
 ) -> Result<Startup<P>, InitError> {
     let args: Vec<String> = args.into_iter().collect();
+    // `--help` before `--ros-args` only: after it, arguments are the ROS ones.
+    let own = args.iter().take_while(|a| *a != "--ros-args");
+    if own.into_iter().any(|a| HELP.contains(&a.as_str())) {
+        let _ = write!(out, "{}", usage::<P>(default_name, about));
+        return Ok(Startup::Exit(0));
+    }
     let check = args.iter().any(|a| a == CHECK_PARAMS);
     let dump = args.iter().any(|a| a == DUMP_PARAMS);
     let quiet_exit = check || dump;
@@ -180,16 +200,99 @@ pub fn init_from<P: NodeParams>(
     ))
 }
 
-/// [`init_from`] on the process's own arguments and stdout/stderr. For `--check-params` and
-/// `--dump-params` it exits the process (0, or 2 for invalid params).
-pub fn init<P: NodeParams>(default_name: &str) -> Result<(NodeContext, P), InitError> {
+/// [`init_from`] on the process's own arguments and stdout/stderr. For `--help`,
+/// `--check-params` and `--dump-params` it exits the process (0, or 2 for invalid params).
+pub fn init<P: NodeParams>(default_name: &str, about: &str) -> Result<(NodeContext, P), InitError> {
+    init_args(default_name, about, std::env::args().skip(1).collect())
+}
+
+/// [`init`] on the arguments given (a command run by the `swan` front door: what follows its
+/// name).
+pub fn init_args<P: NodeParams>(
+    default_name: &str,
+    about: &str,
+    args: Vec<String>,
+) -> Result<(NodeContext, P), InitError> {
     let mut out = std::io::stdout();
     let mut err = std::io::stderr();
-    match init_from::<P>(default_name, std::env::args().skip(1), &mut out, &mut err)? {
+    match init_from::<P>(default_name, about, args, &mut out, &mut err)? {
         Startup::Run(ctx, p) => Ok((ctx, p)),
         Startup::Exit(code) => {
             let _ = out.flush();
             std::process::exit(code)
+        }
+    }
+}
+
+/// `--help`: what the node is, the ROS 2 command line it takes, and every parameter with its
+/// default (meanings and units: the node's page in docs/nodes/).
+pub fn usage<P: NodeParams>(name: &str, about: &str) -> String {
+    let mut text = format!(
+        "{name}: {about}
+
+usage: {name} [--help] [--check-params | --dump-params] [--ros-args ARG... [--]]
+
+ROS arguments (after --ros-args):
+  --params-file FILE   parameters from a ROS 2 params file (repeatable; later files win)
+  -p NAME:=VALUE       one parameter (wins over the files); nested keys are dotted
+  -r FROM:=TO          remap a topic; -r __node:=NAME renames the node, -r __ns:=/NS sets its namespace
+  --log-level LEVEL    debug, info, warn or error (also NAME:=LEVEL for one logger)
+Swan's own flags:
+  --check-params       validate the parameters and exit: 0 valid, 2 with the error
+  --dump-params        print every parameter with its effective value as a params file
+Environment: ROS_DOMAIN_ID, SWAN_DDS_INTERFACES (interfaces DDS uses), ROS_LOCALHOST_ONLY=1.
+
+Parameters (name: default; `use_sim_time: false` too):
+"
+    );
+    match serde_yaml_ng::to_value(P::default()) {
+        Ok(v) => {
+            let mut lines = Vec::new();
+            flat_keys("", &v, &mut lines);
+            for l in lines {
+                text += "  ";
+                text += &l;
+                text += "\n";
+            }
+        }
+        Err(e) => text += &format!("  (cannot list them: {e})\n"),
+    }
+    text
+}
+
+fn flat_keys(prefix: &str, v: &serde_yaml_ng::Value, out: &mut Vec<String>) {
+    match v {
+        serde_yaml_ng::Value::Mapping(m) if !m.is_empty() => {
+            for (k, v) in m {
+                let k = k
+                    .as_str()
+                    .map(str::to_string)
+                    .unwrap_or_else(|| format!("{k:?}"));
+                let key = if prefix.is_empty() {
+                    k
+                } else {
+                    format!("{prefix}.{k}")
+                };
+                flat_keys(&key, v, out);
+            }
+        }
+        other => {
+            let value = serde_yaml_ng::to_string(other)
+                .map(|s| s.trim().replace('\n', " "))
+                .unwrap_or_default();
+            out.push(format!("{prefix}: {value}"));
+        }
+    }
+}
+
+/// The body of a binary's `main`, with errors for people: one line `name: what went wrong:
+/// why` on stderr and exit status 1, not a debug dump (`RUST_BACKTRACE` does not change it).
+pub fn main(name: &str, body: impl FnOnce() -> anyhow::Result<()>) -> std::process::ExitCode {
+    match body() {
+        Ok(()) => std::process::ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("{name}: {e:#}");
+            std::process::ExitCode::from(1)
         }
     }
 }
@@ -251,6 +354,7 @@ mod tests {
         let (mut out, mut err) = (Vec::new(), Vec::new());
         let r = init_from::<P>(
             "tester",
+            "a node for tests",
             args.iter().map(|s| s.to_string()),
             &mut out,
             &mut err,
@@ -260,6 +364,24 @@ mod tests {
             String::from_utf8_lossy(&out).into_owned(),
             String::from_utf8_lossy(&err).into_owned(),
         )
+    }
+
+    #[test]
+    fn help_prints_the_usage_and_every_parameter() {
+        for flag in ["--help", "-h"] {
+            let (r, out, err) = run(&[flag]);
+            assert!(matches!(r, Ok(Startup::Exit(0))), "{flag}");
+            assert!(err.is_empty(), "{err}");
+            assert!(out.starts_with("tester: a node for tests"), "{out}");
+            assert!(out.contains("--params-file FILE") && out.contains("--check-params"));
+            assert!(
+                out.contains("  rate_hz: 10.0\n") && out.contains("  frame: odom\n"),
+                "{out}"
+            );
+        }
+        // After --ros-args, `-h` is not the program's.
+        let (r, _, _) = run(&["--ros-args", "-p", "frame:=-h"]);
+        assert!(matches!(r, Ok(Startup::Run(..))));
     }
 
     #[test]

@@ -15,7 +15,7 @@
 //! use swan_ros::{Qos, init};
 //!
 //! fn main() -> anyhow::Result<()> {
-//!     let (ctx, params) = init::<MyParams>("my_node")?;
+//!     let (ctx, params) = init::<MyParams>("my_node", "what my node does")?;
 //!     ctx.run(|node| async move {
 //!         let scans = node.subscription::<LaserScan>("scan", Qos::sensor_data())?;
 //!         let mut rate = node.clock().rate(params.rate_hz)?;
@@ -32,10 +32,8 @@
 //! }
 //! ```
 
-pub mod bag_replay;
 pub mod clock;
 pub mod config;
-pub mod convert;
 pub mod init;
 pub mod known_types;
 pub mod logger;
@@ -43,13 +41,12 @@ pub mod node;
 pub mod qos;
 pub mod rematch;
 pub mod shutdown;
-pub mod synthetic;
 pub mod tf;
-pub mod weights;
+pub mod usage;
 
 pub use clock::{Clock, Rate, RateError, SimTimeFeed, Tick, Wake};
 pub use config::DdsConfig;
-pub use init::{NodeContext, Startup, init, init_from};
+pub use init::{NodeContext, Startup, init, init_args, init_from, main, usage};
 pub use node::{
     MatchTimeout, Node, NodeBuilder, PublishError, Publisher, Received, RecvError, RosError,
     Subscription,

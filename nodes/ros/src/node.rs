@@ -368,7 +368,7 @@ impl Node {
                 tokio::select! {
                     r = sub.recv() => match r {
                         Ok(r) => {
-                            let t = crate::convert::time_from_msg(&r.msg.clock);
+                            let t = swan_msgs::convert::time_from_msg(&r.msg.clock);
                             if feed.set(t) {
                                 log::info!("/clock jumped back to {:.3} s", t.as_secs_f64());
                             }

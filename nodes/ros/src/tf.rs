@@ -6,7 +6,8 @@ use std::time::Duration;
 use swan_common::{Pose2, TfError, TfTree, Time};
 use swan_msgs::tf2_msgs::TFMessage;
 
-use crate::{Node, Qos, RosError, convert};
+use crate::{Node, Qos, RosError};
+use swan_msgs::convert;
 
 /// The transforms received so far. Cheap to clone (shared), safe to query from any task.
 #[derive(Debug, Clone)]
@@ -68,6 +69,12 @@ impl TfListener {
 
     pub fn has_frame(&self, frame: &str) -> bool {
         self.lock().has_frame(frame)
+    }
+}
+
+impl swan_common::Transforms for TfListener {
+    fn lookup(&self, target: &str, source: &str, t: Time) -> Result<Pose2, TfError> {
+        TfListener::lookup(self, target, source, t)
     }
 }
 

@@ -6,6 +6,7 @@
 //! replan (a new goal, a robot that strayed from the route, a periodic refresh).
 
 pub mod map;
+pub mod node;
 pub mod plan;
 
 use glam::DVec2;
@@ -13,6 +14,7 @@ use serde::{Deserialize, Serialize};
 use swan_common::Time;
 
 pub use map::{MapError, load_map};
+pub use node::{RoutePlannerNode, RoutePlannerParams};
 pub use plan::{CostGrid, PlanError, PlanParams};
 
 /// When the route is planned again.

@@ -7,11 +7,15 @@
 //! - [`lidar`]: 2D lidars that see walls, obstacles and legs.
 //! - [`sim`]: everything on one fixed tick: [`sim::Sim::step`] returns the scans, odometry
 //!   and events that became due, and keeps the episode's metrics.
-//! - [`render`]: PNG / SVG pictures of scenes and episodes.
+//! - [`render`]: PNG / SVG pictures of scenes and episodes;
+//! - [`node`]: the `headless_sim` node's behaviour (episodes, `/cmd_vel` timeout, events);
+//! - [`prior_map`]: a scene rasterised into the route planner's prior map.
 
 pub mod crowd;
 pub mod geom;
 pub mod lidar;
+pub mod node;
+pub mod prior_map;
 pub mod procgen;
 pub mod render;
 pub mod robot;

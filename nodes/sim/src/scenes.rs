@@ -47,6 +47,19 @@ fn generated(
     Ok(procgen::generate(p.family, seed))
 }
 
+/// A scene's name from what a user typed: a file's stem (`params/scenes/x.yaml` is `x`), else
+/// the name itself (a built-in or generated scene).
+pub fn scene_name(scene: &str) -> String {
+    if procgen::parse_name(scene).is_some() {
+        return scene.to_string();
+    }
+    Path::new(scene)
+        .file_stem()
+        .and_then(|s| s.to_str())
+        .unwrap_or(scene)
+        .to_string()
+}
+
 /// Where [`find`] got a scene from.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub enum SceneSource {

@@ -29,6 +29,7 @@
 pub mod coverage;
 pub mod model;
 pub mod mpc;
+pub mod node;
 pub mod params;
 pub mod reference;
 pub mod safety;
@@ -36,6 +37,7 @@ pub mod scenarios;
 pub mod tracker;
 
 pub use mpc::{Mpc, MpcError, MpcSolution, SolveStatus};
+pub use node::{TrackerCycle, TrajTrackerNode, TrajTrackerNodeParams};
 pub use params::{DriveModel, TrajTrackerParams};
 pub use reference::RefPoint;
 pub use tracker::{

@@ -1,8 +1,7 @@
 //! The learned weight policy (paper, section III): an ONNX model that maps the two observation
 //! maps `I_s`, `I_p` and the robot's kinematic state to the planner's five objective weights,
-//! run with ONNX Runtime through `ort`. No middleware: the `weight_policy` node
-//! (`nodes/ros/src/bin/weight_policy.rs`) and the evaluation harness (`swan-eval`'s
-//! `OnnxPolicy`) both call this crate.
+//! run with ONNX Runtime through `ort`. No middleware: the node object [`WeightPolicyNode`]
+//! (freshness, fallbacks) is what the `weight_policy` binary and the in-process stack both run.
 //!
 //! **The model contract** (shared with `train/export.py`, checked by [`Policy::load`]):
 //! - input `maps`: float32 `[N, 2, 50, 50]`, channel 0 `I_s`, channel 1 `I_p`, exactly
@@ -18,9 +17,11 @@
 //! The runtime library is the `libonnxruntime.so.1.31.x` of the PyPI `onnxruntime` wheel,
 //! loaded at run time ([`resolve_runtime_library`]): nothing is downloaded at build time.
 
+pub mod node;
 mod observation;
 mod runtime;
 
+pub use node::{PolicyDecision, Silence, WeightPolicyNode, WeightPolicyParams};
 pub use observation::{InputError, MapPairer, OdomInput, PolicyInput, build_input};
 pub use runtime::{RUNTIME_ENV, loaded_runtime_library, resolve_runtime_library};
 

@@ -7,11 +7,14 @@ use numpy::{PyArray1, PyArray2, PyArrayDyn, PyArrayMethods, PyReadonlyArrayDyn};
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
-use swan_eval::closed_loop::Perception;
+use std::path::PathBuf;
+use std::sync::Arc;
+
 use swan_eval::rl::{
     Controller, RewardParams, RlEnv, RlError, RlObs, RlParams, StepInfo, StepResult, VecEnv,
 };
 use swan_local_maps::{OBS_CELLS, STATE_LEN, TENSOR_LEN};
+use swan_stack::{Navigation, Perception, StackParams};
 
 fn py_err(e: RlError) -> PyErr {
     match e {
@@ -25,25 +28,41 @@ fn py_err(e: RlError) -> PyErr {
     }
 }
 
-#[allow(clippy::too_many_arguments)]
-fn make_params(
-    scene: &str,
-    controller: &str,
+/// What configures an environment, as Python gives it.
+struct EnvArgs<'a, 'py> {
+    scene: &'a str,
+    controller: &'a str,
     time_limit_s: f64,
     max_consecutive_failures: u32,
     time_out_truncates: bool,
-    perception: &str,
-    reward: Option<&Bound<'_, PyDict>>,
-) -> PyResult<RlParams> {
-    let perception = match perception {
-        "ground_truth" => Perception::GroundTruth,
-        "leg_tracker" => Perception::LegTracker,
-        other => {
-            return Err(PyValueError::new_err(format!(
-                "unknown perception `{other}` (ground_truth or leg_tracker)"
-            )));
-        }
-    };
+    perception: &'a str,
+    navigation: &'a str,
+    reward: Option<&'a Bound<'py, PyDict>>,
+    /// ROS 2 params files on top of the params folder's (as `swan eval --params` takes them).
+    params: Vec<String>,
+    params_dir: Option<String>,
+}
+
+fn make_params(a: EnvArgs<'_, '_>) -> PyResult<RlParams> {
+    let perception = Perception::parse(a.perception).ok_or_else(|| {
+        PyValueError::new_err(format!(
+            "unknown perception `{}` (ground_truth or leg_tracker)",
+            a.perception
+        ))
+    })?;
+    let navigation = Navigation::parse(a.navigation).ok_or_else(|| {
+        PyValueError::new_err(format!(
+            "unknown navigation `{}` (goal or route)",
+            a.navigation
+        ))
+    })?;
+    let dir =
+        swan_stack::params::find_params_dir(a.params_dir.as_deref().map(std::path::Path::new))
+            .map_err(|e| PyValueError::new_err(e.to_string()))?;
+    let extra: Vec<PathBuf> = a.params.iter().map(PathBuf::from).collect();
+    let stack =
+        StackParams::load_sim(&dir, &extra).map_err(|e| PyValueError::new_err(e.to_string()))?;
+    let reward = a.reward;
     let mut r = RewardParams::default();
     if let Some(d) = reward {
         for (k, v) in d.iter() {
@@ -65,14 +84,16 @@ fn make_params(
         }
     }
     let p = RlParams {
-        scene: scene.to_string(),
-        controller: Controller::parse(controller).map_err(py_err)?,
-        time_limit_s,
-        max_consecutive_failures,
-        time_out_truncates,
+        scene: a.scene.to_string(),
+        controller: Controller::parse(a.controller).map_err(py_err)?,
+        time_limit_s: a.time_limit_s,
+        max_consecutive_failures: a.max_consecutive_failures,
+        time_out_truncates: a.time_out_truncates,
         reward: r,
         perception,
-        ..RlParams::default()
+        navigation,
+        stack: Arc::new(stack),
+        params_dir: Some(dir),
     };
     p.validate().map_err(py_err)?;
     Ok(p)
@@ -122,7 +143,7 @@ struct Env {
 #[pymethods]
 impl Env {
     #[new]
-    #[pyo3(signature = (scene="training", controller="planner", time_limit_s=60.0, max_consecutive_failures=10, time_out_truncates=false, perception="ground_truth", reward=None))]
+    #[pyo3(signature = (scene="training", controller="planner", time_limit_s=60.0, max_consecutive_failures=10, time_out_truncates=false, perception="ground_truth", reward=None, navigation="goal", params=Vec::new(), params_dir=None))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         scene: &str,
@@ -132,16 +153,22 @@ impl Env {
         time_out_truncates: bool,
         perception: &str,
         reward: Option<&Bound<'_, PyDict>>,
+        navigation: &str,
+        params: Vec<String>,
+        params_dir: Option<String>,
     ) -> PyResult<Self> {
-        let p = make_params(
+        let p = make_params(EnvArgs {
             scene,
             controller,
             time_limit_s,
             max_consecutive_failures,
             time_out_truncates,
             perception,
+            navigation,
             reward,
-        )?;
+            params,
+            params_dir,
+        })?;
         Ok(Self {
             inner: RlEnv::new(p).map_err(py_err)?,
         })
@@ -215,7 +242,7 @@ struct VecEnvPy {
 #[pymethods]
 impl VecEnvPy {
     #[new]
-    #[pyo3(signature = (n, threads, scene="training", controller="planner", time_limit_s=60.0, max_consecutive_failures=10, time_out_truncates=false, perception="ground_truth", reward=None))]
+    #[pyo3(signature = (n, threads, scene="training", controller="planner", time_limit_s=60.0, max_consecutive_failures=10, time_out_truncates=false, perception="ground_truth", reward=None, navigation="goal", params=Vec::new(), params_dir=None))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         n: usize,
@@ -227,16 +254,22 @@ impl VecEnvPy {
         time_out_truncates: bool,
         perception: &str,
         reward: Option<&Bound<'_, PyDict>>,
+        navigation: &str,
+        params: Vec<String>,
+        params_dir: Option<String>,
     ) -> PyResult<Self> {
-        let p = make_params(
+        let p = make_params(EnvArgs {
             scene,
             controller,
             time_limit_s,
             max_consecutive_failures,
             time_out_truncates,
             perception,
+            navigation,
             reward,
-        )?;
+            params,
+            params_dir,
+        })?;
         Ok(Self {
             inner: VecEnv::new(p, n, threads).map_err(py_err)?,
         })

@@ -57,7 +57,11 @@ def action_space(controller: str) -> spaces.Box:
 
 
 def _env_kwargs(scene, controller, time_limit_s, max_consecutive_failures, time_out_truncates,
-                perception, reward) -> dict[str, Any]:
+                perception, reward, navigation="goal", params=None,
+                params_dir=None) -> dict[str, Any]:
+    """`params`: ROS 2 params files read on top of the params folder's (the files the nodes
+    and `swan eval` read: params/<node>.yaml, params/stack_sim.yaml), later ones winning;
+    `params_dir`: that folder (default ./params, else the repository's)."""
     return dict(
         scene=scene,
         controller=controller,
@@ -66,6 +70,9 @@ def _env_kwargs(scene, controller, time_limit_s, max_consecutive_failures, time_
         time_out_truncates=bool(time_out_truncates),
         perception=perception,
         reward=reward,
+        navigation=navigation,
+        params=[str(p) for p in (params or [])],
+        params_dir=None if params_dir is None else str(params_dir),
     )
 
 
@@ -78,14 +85,17 @@ class SwanEnv(gym.Env):
     def __init__(self, scene: str = "training", controller: str = "planner",
                  time_limit_s: float = 60.0, max_consecutive_failures: int = 10,
                  time_out_truncates: bool = False, perception: str = "ground_truth",
-                 reward: dict[str, float] | None = None, render_mode: str | None = None):
+                 reward: dict[str, float] | None = None, render_mode: str | None = None,
+                 navigation: str = "goal", params: list[str] | None = None,
+                 params_dir: str | None = None):
         super().__init__()
         self.controller = controller
         self.observation_space = observation_space()
         self.action_space = action_space(controller)
         self.render_mode = render_mode
         self._env = Env(**_env_kwargs(scene, controller, time_limit_s, max_consecutive_failures,
-                                      time_out_truncates, perception, reward))
+                                      time_out_truncates, perception, reward, navigation,
+                                      params, params_dir))
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
@@ -113,7 +123,9 @@ class SwanVectorEnv(gym.vector.VectorEnv):
     def __init__(self, num_envs: int, threads: int | None = None, scene: str = "training",
                  controller: str = "planner", time_limit_s: float = 60.0,
                  max_consecutive_failures: int = 10, time_out_truncates: bool = False,
-                 perception: str = "ground_truth", reward: dict[str, float] | None = None):
+                 perception: str = "ground_truth", reward: dict[str, float] | None = None,
+                 navigation: str = "goal", params: list[str] | None = None,
+                 params_dir: str | None = None):
         self.num_envs = int(num_envs)
         self.controller = controller
         self.single_observation_space = observation_space()
@@ -124,7 +136,7 @@ class SwanVectorEnv(gym.vector.VectorEnv):
         self._env = VecEnv(self.num_envs, int(threads or self.num_envs),
                            **_env_kwargs(scene, controller, time_limit_s,
                                          max_consecutive_failures, time_out_truncates,
-                                         perception, reward))
+                                         perception, reward, navigation, params, params_dir))
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         if seed is None:
