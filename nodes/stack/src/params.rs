@@ -47,11 +47,11 @@ pub struct StackParams {
 /// A params problem, naming the node and the files.
 #[derive(Debug, thiserror::Error)]
 pub enum StackParamsError {
-    #[error("node `{node}`: {source}")]
+    /// The error already names the node and the file; `node` is for callers that branch on it.
+    #[error("{error}")]
     Node {
         node: &'static str,
-        #[source]
-        source: Box<ParamError>,
+        error: Box<ParamError>,
     },
     #[error("no params folder with {SIM_OVERLAY} (run from the repository, or give --params-dir)")]
     NoParamsDir,
@@ -70,9 +70,9 @@ pub enum StackParamsError {
 fn load_one<P: NodeParams>(node: &'static str, files: &[PathBuf]) -> Result<P, StackParamsError> {
     params::load::<P>(node, "/", files, &[])
         .map(|l| l.params)
-        .map_err(|source| StackParamsError::Node {
+        .map_err(|error| StackParamsError::Node {
             node,
-            source: Box::new(source),
+            error: Box::new(error),
         })
 }
 

@@ -129,3 +129,41 @@ fn bad_arguments_fail_fast_with_a_message() {
         "{err}"
     );
 }
+
+/// `swan sim` loads every node's params the way the node will before it starts any: a bad
+/// key fails at once, naming the node, the file and the key, and nothing is written.
+#[test]
+fn sim_checks_every_nodes_params_before_it_starts_one() {
+    let dir = std::env::temp_dir().join(format!("swan-cli-sim-params-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).expect("mkdir");
+    let file = dir.join("mine.yaml");
+    std::fs::write(
+        &file,
+        "traj_tracker:\n  ros__parameters:\n    no_such_key: 1\n",
+    )
+    .expect("write");
+    let out = dir.join("out");
+    let o = run(
+        env!("CARGO_BIN_EXE_swan"),
+        &[
+            "sim",
+            "--runs",
+            "1",
+            "--no-bag",
+            "--params",
+            &file.to_string_lossy(),
+            "--out",
+            &out.to_string_lossy(),
+        ],
+    );
+    let (_, err) = text(&o);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(
+        err.contains("traj_tracker") && err.contains("mine.yaml") && err.contains("no_such_key"),
+        "{err}"
+    );
+    assert_eq!(err.matches("no_such_key").count(), 1, "said once: {err}");
+    assert!(!out.exists(), "nothing written before the check");
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -1,5 +1,6 @@
-//! The `swan` front door: lists its commands, refuses unknown ones, and hands a command's
-//! arguments, output and exit status through to `swan-<command>`.
+//! The `swan` front door: lists its commands, refuses unknown ones, runs its own commands in
+//! process and hands any other `swan <name>` (arguments, output, exit status) to `swan-<name>`
+//! on `PATH`.
 
 use std::os::unix::fs::PermissionsExt as _;
 use std::path::PathBuf;
@@ -14,7 +15,7 @@ fn help_lists_the_commands() {
     let out = swan().arg("help").output().expect("runs");
     assert!(out.status.success());
     let text = String::from_utf8_lossy(&out.stdout);
-    for cmd in ["sim", "bag", "eval"] {
+    for cmd in ["sim", "bag", "eval", "echo"] {
         assert!(text.contains(&format!("  {cmd} ")), "{text}");
     }
 }
@@ -202,9 +203,13 @@ fn sim_with_a_policy_model_runs_on_its_weights() {
         on_policy > 0.0,
         "the planner never planned on policy weights: {row:?}\n{report}"
     );
+    // A row each time the weights the planner plans on change: at most one per policy period.
     let rows = weight_rows(&out);
     let from_policy: Vec<_> = rows.iter().filter(|(_, s)| s == "policy").collect();
-    assert_eq!(from_policy.len(), policy as usize, "{rows:?}");
+    assert!(
+        !from_policy.is_empty() && from_policy.len() <= policy as usize,
+        "{policy} policy periods: {rows:?}"
+    );
     // The fixture's weights, not the fallback's all-ones.
     assert!(
         from_policy
@@ -234,7 +239,10 @@ fn sim_without_the_policy_plans_on_the_default_weights() {
     let row = metrics_row(&out);
     assert_eq!(row["policy_periods"], "0", "{row:?}");
     assert_eq!(row["planner_on_policy"], "0.00", "{row:?}");
-    assert!(weight_rows(&out).is_empty());
+    // The planner's defaults throughout: one row, never changed.
+    let rows = weight_rows(&out);
+    assert_eq!(rows.len(), 1, "{rows:?}");
+    assert_eq!(rows[0], ([1.0; 5], "default".to_string()), "{rows:?}");
     assert!(!out.join("logs/weight_policy.log").exists());
     let _ = std::fs::remove_dir_all(out.parent().expect("dir"));
 }

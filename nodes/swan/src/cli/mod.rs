@@ -1,6 +1,7 @@
 //! The `swan` command: one file per command. `swan <command> [args]` runs the command in this
 //! process; each command is also its own binary (`swan-sim`, `swan-bag`, `swan-eval`,
-//! `swan_echo`), for scripts and launch files that name one.
+//! `swan_echo`), for scripts and launch files that name one. Any other `swan <name>` runs
+//! `swan-<name>` from `PATH`, as git runs its external commands, so tools can add commands.
 
 pub mod bag;
 pub mod echo;
@@ -8,6 +9,9 @@ pub mod eval;
 pub mod sim;
 
 use std::process::ExitCode;
+
+#[cfg(unix)]
+use std::os::unix::process::ExitStatusExt as _;
 
 /// A command's entry point: its arguments in, its exit status out.
 pub type Command = fn(Vec<String>) -> ExitCode;
@@ -56,11 +60,50 @@ pub fn main(args: Vec<String>) -> ExitCode {
         println!("{}", usage());
         return ExitCode::SUCCESS;
     }
-    match COMMANDS.iter().find(|(name, _, _)| name == cmd) {
-        Some((_, _, run)) => run(rest.to_vec()),
+    if let Some((_, _, run)) = COMMANDS.iter().find(|(name, _, _)| name == cmd) {
+        return run(rest.to_vec());
+    }
+    match external(cmd) {
+        Some(program) => run_external(&program, rest),
         None => {
             eprintln!("swan: no command `{cmd}`\n\n{}", usage());
             ExitCode::from(64)
+        }
+    }
+}
+
+/// `swan-<cmd>` on `PATH`, for a name that is a plain word (never a path).
+fn external(cmd: &str) -> Option<std::path::PathBuf> {
+    let plain = !cmd.is_empty()
+        && cmd
+            .chars()
+            .all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_');
+    if !plain {
+        return None;
+    }
+    let name = format!("swan-{cmd}");
+    std::env::split_paths(&std::env::var_os("PATH")?)
+        .map(|dir| dir.join(&name))
+        .find(|p| p.is_file())
+}
+
+/// Runs an external command with the rest of the arguments; its exit status is ours.
+fn run_external(program: &std::path::Path, args: &[String]) -> ExitCode {
+    match std::process::Command::new(program).args(args).status() {
+        Ok(status) => match status.code() {
+            Some(c) => ExitCode::from(u8::try_from(c).unwrap_or(1)),
+            // Killed by a signal: the shell's convention, 128 + the signal.
+            None => {
+                #[cfg(unix)]
+                let code = status.signal().map_or(1, |s| 128 + s);
+                #[cfg(not(unix))]
+                let code = 1;
+                ExitCode::from(u8::try_from(code).unwrap_or(1))
+            }
+        },
+        Err(e) => {
+            eprintln!("swan: cannot run {}: {e}", program.display());
+            ExitCode::from(1)
         }
     }
 }

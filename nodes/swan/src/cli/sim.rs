@@ -346,6 +346,11 @@ fn scene_name(scene: &str) -> String {
 /// Re-runs this command inside a fresh network and PID namespace with loopback up.
 fn isolate(args: &[String]) -> anyhow::Result<ExitCode> {
     let exe = std::env::current_exe().context("cannot find this program's path")?;
+    // `swan-sim ARGS` or `swan sim ARGS`, whichever this process is.
+    let command: &[&str] = match exe.file_name().and_then(|n| n.to_str()) {
+        Some("swan-sim") => &[],
+        _ => &["sim"],
+    };
     let domain = std::env::var("ROS_DOMAIN_ID").unwrap_or_else(|_| {
         let nanos = std::time::SystemTime::now()
             .duration_since(std::time::UNIX_EPOCH)
@@ -358,6 +363,7 @@ fn isolate(args: &[String]) -> anyhow::Result<ExitCode> {
         .arg(r#"ip link set lo up || { echo "swan sim: cannot bring up loopback in the namespace" >&2; exit 125; }; exec "$@""#)
         .arg("swan-sim")
         .arg(&exe)
+        .args(command)
         .args(args)
         .env("SWAN_SIM_ISOLATED", "1")
         .env("ROS_DOMAIN_ID", &domain)
