@@ -139,6 +139,8 @@ fn scene3_run(attempt: usize) -> Result<Option<String>, String> {
 
 /// A node whose params are wrong exits at once: the run fails (exit 1), naming the node and
 /// showing its stderr, and everything else is stopped.
+/// `swan sim` checks every node's params before it starts anything (tests/cli.rs), so the node
+/// here dies of what only it reads: the route planner's prior map, a PGM cut short.
 fn a_node_that_dies_fails_the_run() -> CaseResult {
     let out = out_dir("dies");
     let params = out.join("params");
@@ -151,15 +153,14 @@ fn a_node_that_dies_fails_the_run() -> CaseResult {
             std::fs::copy(&p, dest).map_err(|e| e.to_string())?;
         }
     }
-    for m in ["test3_indoor.yaml", "test3_indoor.pgm"] {
-        std::fs::copy(src.join("maps").join(m), params.join("maps").join(m))
-            .map_err(|e| e.to_string())?;
-    }
-    std::fs::write(
-        params.join("traj_tracker.yaml"),
-        "traj_tracker:\n  ros__parameters:\n    no_such_key: 1\n",
+    std::fs::copy(
+        src.join("maps/test3_indoor.yaml"),
+        params.join("maps/test3_indoor.yaml"),
     )
     .map_err(|e| e.to_string())?;
+    let pgm = std::fs::read(src.join("maps/test3_indoor.pgm")).map_err(|e| e.to_string())?;
+    std::fs::write(params.join("maps/test3_indoor.pgm"), &pgm[..pgm.len() / 2])
+        .map_err(|e| e.to_string())?;
     let (out_s, params_s) = (out.display().to_string(), params.display().to_string());
     let mut sim = Proc::spawn(
         &bin("swan-sim"),
@@ -180,7 +181,7 @@ fn a_node_that_dies_fails_the_run() -> CaseResult {
     if status.code() != Some(1) {
         return Err(format!("expected exit 1, got {status}\n{}", sim.report()));
     }
-    if !(err.contains("FAILED: traj_tracker exited") && err.contains("no_such_key")) {
+    if !(err.contains("FAILED: route_planner exited") && err.contains("test3_indoor.pgm")) {
         return Err(format!(
             "the failure does not name the node and its error\n{}",
             sim.report()

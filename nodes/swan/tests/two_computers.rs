@@ -255,23 +255,37 @@ impl Seen {
     }
 }
 
-fn expected_w() -> String {
-    let w: Vec<String> = ORIN_WEIGHTS
-        .iter()
-        .map(|(_, v)| format!("{v:.3}"))
-        .collect();
-    format!("w=[{}]", w.join(","))
+/// What the planner's status shows while the Orin's weights are in force: the talker's exact
+/// weights, or any the policy sends as its own (`None`).
+struct Orins(Option<[f64; 5]>);
+
+impl std::fmt::Display for Orins {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self.0 {
+            Some(w) => write!(f, "{w:?} from the policy"),
+            None => write!(f, "any weights from the policy"),
+        }
+    }
 }
 
-fn classify(message: &str, orins: &str) -> InForce {
-    if message.contains("weights=policy ") && message.contains(orins) {
-        InForce::Orins
-    } else if message.contains("weights=default(fallback:")
-        && message.contains("w=[1.000,1.000,1.000,1.000,1.000]")
-    {
-        InForce::Fallback
-    } else {
-        InForce::Other
+/// The weights in force, from the status's typed fields (the message text is for people).
+fn classify(m: &PlannerStatus, orins: &Orins) -> InForce {
+    let w = [
+        m.w_time,
+        m.w_feasibility,
+        m.w_yaw_rate,
+        m.w_static,
+        m.w_dynamic,
+    ];
+    let close = |want: [f64; 5]| w.iter().zip(want).all(|(a, b)| (a - b).abs() < 1e-9);
+    match m.weights_source {
+        PlannerStatus::WEIGHTS_POLICY if orins.0.is_none_or(close) => InForce::Orins,
+        PlannerStatus::WEIGHTS_TIMEOUT | PlannerStatus::WEIGHTS_POLICY_FALLBACK
+            if close([1.0; 5]) =>
+        {
+            InForce::Fallback
+        }
+        _ => InForce::Other,
     }
 }
 
@@ -286,14 +300,15 @@ struct Subs {
 
 impl Subs {
     /// Takes one message (or waits 50 ms) into `seen`.
-    async fn pump(&self, seen: &mut Seen, orins: &str) {
+    async fn pump(&self, seen: &mut Seen, orins: &Orins) {
         tokio::select! {
             r = self.clock.recv() => if let Ok(r) = r {
                 seen.sim_time_s = seen.sim_time_s.max(convert::time_from_msg(&r.msg.clock).as_secs_f64());
             },
             r = self.status.recv() => if let Ok(r) = r {
                 let t = convert::time_from_msg(&r.msg.header.stamp).as_secs_f64();
-                seen.statuses.push((t, classify(&r.msg.message, orins), r.msg.message));
+                let in_force = classify(&r.msg, orins);
+                seen.statuses.push((t, in_force, r.msg.message));
             },
             r = self.weights.recv() => if r.is_ok() {
                 seen.weights_rx_s.push(seen.sim_time_s);
@@ -328,7 +343,7 @@ impl Subs {
     async fn until(
         &self,
         seen: &mut Seen,
-        orins: &str,
+        orins: &Orins,
         limit: Duration,
         what: &str,
         done: impl Fn(&Seen) -> bool,
@@ -419,13 +434,7 @@ async fn observe(
             .subscription("/tf", Qos::reliable().with_depth(100))
             .map_err(e)?,
     };
-    // What the planner's status says while the Orin's weights are in force: the talker's
-    // exact weights, or any the policy marks as its own (not its fallback).
-    let orins = if policy {
-        "weights=policy ".to_string()
-    } else {
-        expected_w()
-    };
+    let orins = Orins((!policy).then(|| ORIN_WEIGHTS.map(|(_, w)| w)));
     let mut seen = Seen::default();
 
     // The Orin first, so its weights are there once the world starts moving.

@@ -276,11 +276,12 @@ fn publishes_and_falls_back() -> CaseResult {
             |m| m.source == WeightsMsg::FALLBACK && m.reason.contains("maps are"),
         )
         .await?;
-        if weights_of(&fb[0]) != PlannerWeights::default() {
+        // A fallback carries no weights of its own (NaN): the planner picks its defaults.
+        if !weights_of(&fb[0]).to_array().iter().all(|w| w.is_nan()) {
             return Err(format!("fallback weights {:?}", weights_of(&fb[0])));
         }
         println!("fallback: {:?}", fb[0].reason);
-        policy.wait_for_stderr("publishing fallback weights", WAIT)?;
+        policy.wait_for_stderr("the policy cannot speak", WAIT)?;
 
         // 3. They come back: policy weights again.
         world.send_maps.store(true, Ordering::SeqCst);
@@ -355,7 +356,7 @@ fn bad_model() -> CaseResult {
             m.source == WeightsMsg::FALLBACK && m.reason.contains("no model")
         })
         .await?;
-        if weights_of(&got[0]) != PlannerWeights::default() {
+        if !weights_of(&got[0]).to_array().iter().all(|w| w.is_nan()) {
             return Err(format!("fallback weights {:?}", weights_of(&got[0])));
         }
         p.wait_for_stderr("fallback_without_model is set", WAIT)?;
@@ -367,19 +368,28 @@ fn bad_model() -> CaseResult {
 fn params_file_is_accepted_and_complete() -> CaseResult {
     check_params_file("weight_policy")?;
     let bad = std::process::Command::new(bin("weight_policy"))
+        .args(["--check-params", "--ros-args", "-p", "period_s:=-1.0"])
+        .output()
+        .map_err(err)?;
+    let bad_err = String::from_utf8_lossy(&bad.stderr);
+    if bad.status.success() || !bad_err.contains("period_s") {
+        return Err(format!(
+            "a negative period was not refused by key: {bad_err}"
+        ));
+    }
+    // The fallback weights are the planner's (planner.default_weights), not the policy's.
+    let gone = std::process::Command::new(bin("weight_policy"))
         .args([
             "--check-params",
             "--ros-args",
             "-p",
-            "fallback_weights.w_time:=-1.0",
+            "fallback_weights.w_time:=1.0",
         ])
         .output()
         .map_err(err)?;
-    let bad_err = String::from_utf8_lossy(&bad.stderr);
-    if bad.status.success() || !bad_err.contains("fallback_weights.w_time") {
-        return Err(format!(
-            "a negative fallback weight was not refused by key: {bad_err}"
-        ));
+    let gone_err = String::from_utf8_lossy(&gone.stderr);
+    if gone.status.success() || !gone_err.contains("fallback_weights") {
+        return Err(format!("a removed key was accepted: {gone_err}"));
     }
     // Every key with its default: the file, comments aside, is what --dump-params prints.
     let dump = std::process::Command::new(bin("weight_policy"))
