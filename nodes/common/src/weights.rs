@@ -126,14 +126,7 @@ impl PlannerWeights {
     /// The one check of a weight set (the wire, the params, weights files and the planner all
     /// call it): every weight finite and >= 0, else the first that is not, by name.
     pub fn validate(&self) -> Result<(), InvalidWeight> {
-        match Self::NAMES
-            .iter()
-            .zip(self.to_array())
-            .find(|(_, w)| !(w.is_finite() && *w >= 0.0))
-        {
-            Some((name, value)) => Err(InvalidWeight { name, value }),
-            None => Ok(()),
-        }
+        check_weights(&Self::NAMES, &self.to_array())
     }
 
     /// The weights a policy action means: `w_i = 10^(ACTION_DECADES * clamp(a_i, -1, 1))`
@@ -156,6 +149,19 @@ impl PlannerWeights {
 pub struct InvalidWeight {
     pub name: &'static str,
     pub value: f64,
+}
+
+/// Every weight of a set (any controller's: `names[i]` is `values[i]`'s) finite and >= 0,
+/// else the first that is not, by name.
+pub fn check_weights(names: &[&'static str], values: &[f64]) -> Result<(), InvalidWeight> {
+    match names
+        .iter()
+        .zip(values)
+        .find(|(_, w)| !(w.is_finite() && **w >= 0.0))
+    {
+        Some((name, &value)) => Err(InvalidWeight { name, value }),
+        None => Ok(()),
+    }
 }
 
 /// How many decades either side of its base a weight can move under a policy action.

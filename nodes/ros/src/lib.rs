@@ -48,8 +48,8 @@ pub use clock::{Clock, Rate, RateError, SimTimeFeed, Tick, Wake};
 pub use config::DdsConfig;
 pub use init::{NodeContext, Startup, init, init_args, init_from, main, usage};
 pub use node::{
-    MatchTimeout, Node, NodeBuilder, PublishError, Publisher, Received, RecvError, RosError,
-    Subscription,
+    DRAIN_LIMIT, MatchTimeout, Node, NodeBuilder, PublishError, Publisher, Received, RecvError,
+    RosError, Subscription,
 };
 pub use qos::Qos;
 pub use shutdown::Shutdown;

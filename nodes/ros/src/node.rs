@@ -48,6 +48,9 @@ pub struct PublishError {
     pub message: String,
 }
 
+/// Most samples [`Subscription::drain_into`] takes in one call.
+pub const DRAIN_LIMIT: usize = 1000;
+
 /// A sample that could not be read (malformed payload, reader failure). The subscription
 /// stays usable: the next call reads the next sample.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
@@ -633,6 +636,26 @@ impl<M: RosMessage> Subscription<M> {
             .take()
             .map(|o| o.map(received))
             .map_err(|e| self.read_err(e))
+    }
+
+    /// Takes what is already queued, without waiting, into `state` (a node object): `on_msg`
+    /// gets each message, `on_err` the error of each sample that could not be read (the node
+    /// counts it and goes on). At most [`DRAIN_LIMIT`] per call, so a flooding publisher cannot
+    /// keep a cycle from ending; the rest waits for the next call. Returns the samples taken.
+    pub fn drain_into<S: ?Sized>(
+        &self,
+        state: &mut S,
+        mut on_msg: impl FnMut(&mut S, M),
+        mut on_err: impl FnMut(&mut S, RecvError),
+    ) -> usize {
+        for taken in 0..DRAIN_LIMIT {
+            match self.try_recv() {
+                Ok(Some(r)) => on_msg(state, r.msg),
+                Ok(None) => return taken,
+                Err(e) => on_err(state, e),
+            }
+        }
+        DRAIN_LIMIT
     }
 
     /// Every message as a stream (cheaper than repeated [`Subscription::recv`] in a hot loop).

@@ -290,6 +290,16 @@ impl SimNode {
         }
     }
 
+    /// A `/cmd_vel` sample that could not be read: counted and warned about; the command in
+    /// force stays until it goes stale, as if the sample had been lost.
+    pub fn on_unreadable_cmd_vel(&mut self, now: Time, error: &dyn std::fmt::Display) {
+        self.rejected_cmds += 1;
+        let n = self.rejected_cmds;
+        self.throttle.warn(now, "cmd_vel_unreadable", || {
+            format!("could not read a /cmd_vel sample ({n} refused so far): {error}")
+        });
+    }
+
     /// Commands refused since start.
     pub fn rejected_commands(&self) -> u64 {
         self.rejected_cmds
@@ -513,6 +523,15 @@ mod tests {
             n.state().robot.speed_mps.abs() < 0.05,
             "a NaN command brakes"
         );
+        // An unreadable sample is as if lost: counted, and the command in force goes on.
+        for _ in 0..20 {
+            n.on_cmd_vel(n.now(), go);
+            n.step().expect("steps");
+        }
+        n.on_unreadable_cmd_vel(n.now(), &"truncated CDR");
+        assert_eq!(n.rejected_commands(), 2);
+        n.step().expect("steps");
+        assert!(n.state().robot.speed_mps > 0.1, "still driving");
     }
 
     #[test]

@@ -45,6 +45,11 @@ impl Default for DwaWeights {
 impl DwaWeights {
     pub const NAMES: [&'static str; 4] = ["w_heading", "w_clearance", "w_people", "w_speed"];
 
+    /// Every weight finite and >= 0 (the planner's rule), else the first that is not.
+    pub fn validate(&self) -> Result<(), swan_common::InvalidWeight> {
+        swan_common::weights::check_weights(&Self::NAMES, &self.to_array())
+    }
+
     pub fn to_array(&self) -> [f64; 4] {
         [
             self.w_heading,

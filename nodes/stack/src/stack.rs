@@ -131,12 +131,11 @@ impl Action {
     }
 
     fn validate(&self) -> Result<(), StackError> {
-        let v = self.values();
-        if v.iter().all(|w| w.is_finite() && *w >= 0.0) {
-            Ok(())
-        } else {
-            Err(StackError::BadWeights(v))
+        match self {
+            Action::Planner(w) => w.validate(),
+            Action::Dwa(w) => w.validate(),
         }
+        .map_err(StackError::BadWeights)
     }
 }
 
@@ -188,8 +187,8 @@ pub enum StackError {
     Sim(#[from] swan_sim::sim::SimError),
     #[error(transparent)]
     LegModel(#[from] swan_leg_tracker::ModelError),
-    #[error("weights {0:?} must be finite and non-negative")]
-    BadWeights(Vec<f64>),
+    #[error(transparent)]
+    BadWeights(swan_common::InvalidWeight),
     #[error("a {given} action cannot drive a stack built for the {expected} controller")]
     WrongController {
         given: &'static str,

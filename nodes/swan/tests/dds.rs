@@ -95,6 +95,11 @@ const CASES: &[Case] = &[
         needs_python: true,
     },
     Case {
+        name: "drain_counts_malformed_samples_and_reads_the_rest",
+        run: drain_from_cyclone,
+        needs_python: true,
+    },
+    Case {
         name: "interop_planner_weights_swan_to_cyclone",
         run: || swan_to_cyclone::<PlannerWeights>("weights", "/st_planner/weights", swan_weights),
         needs_python: true,
@@ -703,14 +708,15 @@ fn swan_to_cyclone<M: RosMessage + PartialEq>(
 }
 
 fn cyclone_to_swan<M: RosMessage + PartialEq>(ty: &str, topic: &str) -> CaseResult {
-    cyclone_to_swan_with::<M>("pub", ty, topic).map(|_| ())
+    cyclone_to_swan_with::<M>("pub", ty, topic, Read::Recv).map(|_| ())
 }
 
 /// Samples that claim to be LaserScans but end where a 4e9-element `ranges` should start:
 /// each must be a `RecvError` (no panic, no 16 GB allocation), and the valid scans after
 /// them must still arrive intact.
 fn malformed_from_cyclone() -> CaseResult {
-    let errors = cyclone_to_swan_with::<LaserScan>("pub-malformed-first", "laserscan", "/scan")?;
+    let errors =
+        cyclone_to_swan_with::<LaserScan>("pub-malformed-first", "laserscan", "/scan", Read::Recv)?;
     if errors.is_empty()
         || !errors
             .iter()
@@ -723,12 +729,39 @@ fn malformed_from_cyclone() -> CaseResult {
     Ok(())
 }
 
+/// `Subscription::drain_into`, as the node binaries read their inputs each cycle: the
+/// malformed samples come to the error side, every good one to the message side, in order.
+fn drain_from_cyclone() -> CaseResult {
+    let errors = cyclone_to_swan_with::<LaserScan>(
+        "pub-malformed-first",
+        "laserscan",
+        "/scan",
+        Read::Drain,
+    )?;
+    if errors.is_empty() || !errors.iter().all(|e| e.contains("/scan")) {
+        return Err(format!(
+            "want the malformed samples as errors on /scan: {errors:?}"
+        ));
+    }
+    Ok(())
+}
+
+/// How a case reads its subscription.
+#[derive(Clone, Copy, PartialEq)]
+enum Read {
+    /// `recv().await`, one sample at a time.
+    Recv,
+    /// `drain_into` every 20 ms, as a node's cycle does.
+    Drain,
+}
+
 /// Receives `COUNT` samples from the Cyclone peer in `role`; returns the errors reported on
 /// the way (bad samples).
 fn cyclone_to_swan_with<M: RosMessage + PartialEq>(
     role: &str,
     ty: &str,
     topic: &str,
+    read: Read,
 ) -> Result<Vec<String>, String> {
     let rt = runtime()?;
     let result = rt.block_on(async {
@@ -740,6 +773,22 @@ fn cyclone_to_swan_with<M: RosMessage + PartialEq>(
         let mut got = Vec::new();
         let mut errors = Vec::new();
         let deadline = tokio::time::Instant::now() + WAIT;
+        while read == Read::Drain && got.len() < COUNT {
+            if tokio::time::Instant::now() > deadline {
+                return Err(format!(
+                    "drained {} of {COUNT}\n{}",
+                    got.len(),
+                    publisher.report()
+                ));
+            }
+            let mut sink = (&mut got, &mut errors);
+            sub.drain_into(
+                &mut sink,
+                |(g, _), m| g.push(m),
+                |(_, e), err| e.push(err.to_string()),
+            );
+            tokio::time::sleep(Duration::from_millis(20)).await;
+        }
         while got.len() < COUNT {
             match tokio::time::timeout_at(deadline, sub.recv()).await {
                 Ok(Ok(r)) => got.push(r.msg),

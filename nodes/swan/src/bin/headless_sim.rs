@@ -178,13 +178,17 @@ fn run() -> anyhow::Result<()> {
                 _ = shutdown.wait() => break,
                 _ = tokio::time::sleep_until(due.into()) => {}
             }
-            while let Some(r) = cmd_vel.try_recv()? {
-                let twist = Twist {
-                    speed_mps: r.msg.linear.x,
-                    yaw_rate_radps: r.msg.angular.z,
-                };
-                node.on_cmd_vel(node.now(), twist);
-            }
+            cmd_vel.drain_into(
+                &mut node,
+                |n, m| {
+                    let twist = Twist {
+                        speed_mps: m.linear.x,
+                        yaw_rate_radps: m.angular.z,
+                    };
+                    n.on_cmd_vel(n.now(), twist);
+                },
+                |n, e| n.on_unreadable_cmd_vel(n.now(), &e),
+            );
             let step = node.step()?;
             out.step(&p, &step).await?;
             if step.started.is_some() {

@@ -20,27 +20,9 @@ use swan_msgs::swan_msgs::{
     PlannerStatus as StatusMsg, PlannerWeights as WeightsMsg, PolyTrajectory as TrajectoryMsg,
 };
 use swan_ros::rematch::{Rematch, renew};
-use swan_ros::{Qos, Subscription, TfListener};
+use swan_ros::{Qos, TfListener};
 use swan_st_planner::node::sample_poses;
 use swan_st_planner::{StPlannerNode, StPlannerNodeParams};
-
-/// Takes every sample queued on `sub` (bounded, so a flood cannot stall the loop); an
-/// undecodable one is the node's to count.
-fn drain<M: swan_msgs::RosMessage>(
-    sub: &Subscription<M>,
-    node: &mut StPlannerNode,
-    now: Time,
-    kind: &'static str,
-    mut f: impl FnMut(&mut StPlannerNode, M),
-) {
-    for _ in 0..1000 {
-        match sub.try_recv() {
-            Ok(Some(r)) => f(node, r.msg),
-            Ok(None) => break,
-            Err(e) => node.reject(now, kind, e),
-        }
-    }
-}
 
 fn on_plan(node: &mut StPlannerNode, now: Time, m: &Path) {
     let frame = if m.header.frame_id.is_empty() {
@@ -133,33 +115,33 @@ fn run() -> anyhow::Result<()> {
                 continue;
             }
             let now = clock.now();
-            drain(&odom, &mut node, now, "odom", |n, m| {
+            odom.drain_into(&mut node, |n,m| {
                 match convert::odometry_from_msg(&m) {
                     Ok(o) => n.on_odom(now, &o),
                     Err(e) => n.reject(now, "odom", e),
                 }
-            });
-            drain(&costmap, &mut node, now, "costmap", |n, m| {
+            }, |n, e| n.reject(now, "odom", e));
+            costmap.drain_into(&mut node, |n,m| {
                 match convert::grid_from_msg(&m) {
                     Ok((_, g)) => n.on_costmap(now, g),
                     Err(e) => n.reject(now, "costmap", e),
                 }
-            });
-            drain(&people, &mut node, now, "people", |n, m| {
+            }, |n, e| n.reject(now, "costmap", e));
+            people.drain_into(&mut node, |n,m| {
                 let (people, dropped) = convert::people_from_msg(&m, radius);
                 n.on_people(now, &people, dropped, &tf);
-            });
-            drain(&weights, &mut node, now, "weights", |n, m| {
+            }, |n, e| n.reject(now, "people", e));
+            weights.drain_into(&mut node, |n,m| {
                 match convert::weights_from_msg(&m) {
                     Ok((stamp, w)) => {
                         n.on_weights(now, stamp, &w);
                     }
                     Err(e) => n.reject(now, "weights", e),
                 }
-            });
+            }, |n, e| n.reject(now, "weights", e));
             // The same goal can come on both readers: only a different one is new.
             for (i, sub) in goals.iter().enumerate() {
-                drain(sub, &mut node, now, "goal", |n, m| {
+                sub.drain_into(&mut node, |n,m| {
                     if last_goal_msgs.iter().all(|g| g.as_ref() != Some(&m)) {
                         match convert::pose_stamped_from_msg(&m) {
                             Ok((_, frame_id, pose)) => n.on_goal(now, &frame_id, pose),
@@ -167,15 +149,15 @@ fn run() -> anyhow::Result<()> {
                         }
                     }
                     last_goal_msgs[i] = Some(m);
-                });
+                }, |n, e| n.reject(now, "goal", e));
             }
             for (i, sub) in plans.iter().enumerate() {
-                drain(sub, &mut node, now, "plan", |n, m| {
+                sub.drain_into(&mut node, |n,m| {
                     if last_plan_msgs.iter().all(|g| g.as_ref() != Some(&m)) {
                         on_plan(n, now, &m);
                     }
                     last_plan_msgs[i] = Some(m);
-                });
+                }, |n, e| n.reject(now, "plan", e));
             }
             let out = node.cycle(now, &tf);
             if let Some(t) = &out.trajectory {

@@ -171,15 +171,13 @@ impl NodeParams for TalkerParams {
             return Err(Violation::new("message", &self.message, "scan or weights"));
         }
         let w = &self.weights;
-        for (key, v) in [
-            ("weights.w_time", w.w_time),
-            ("weights.w_feasibility", w.w_feasibility),
-            ("weights.w_yaw_rate", w.w_yaw_rate),
-            ("weights.w_static", w.w_static),
-            ("weights.w_dynamic", w.w_dynamic),
-        ] {
-            // The planner's own bounds on the wire (>= 0, finite): not sending what it refuses.
-            check_range(key, v, 0.0, 1e6)?;
+        // The planner's own check on the wire: not sending what it refuses.
+        if let Err(e) = w.weights().validate() {
+            return Err(Violation::new(
+                format!("weights.{}", e.name),
+                e.value,
+                "a finite value >= 0",
+            ));
         }
         if w.source().is_none() {
             return Err(Violation::new(

@@ -19,7 +19,7 @@ use swan_msgs::people_msgs::People;
 use swan_msgs::sensor_msgs::LaserScan;
 use swan_msgs::swan_msgs::PolyTrajectory as TrajectoryMsg;
 use swan_ros::usage::usage_line;
-use swan_ros::{Qos, Subscription, TfListener};
+use swan_ros::{Qos, TfListener};
 use swan_traj_tracker::{TrajTrackerNode, TrajTrackerNodeParams};
 
 const ABOUT: &str = "the trajectory tracker (MPC) and safety stop: /st_planner/trajectory, \
@@ -60,27 +60,6 @@ impl Timings {
 
 fn micros(since: Instant) -> u32 {
     since.elapsed().as_micros().min(u128::from(u32::MAX)) as u32
-}
-
-/// Feeds every sample already received on `sub` to `f`. A sample that cannot be decoded is
-/// the node's to count, and ends this cycle's reading of the topic (the rest waits for the
-/// next cycle, so a broken reader cannot spin the loop).
-fn each<M: swan_msgs::RosMessage>(
-    sub: &Subscription<M>,
-    node: &mut TrajTrackerNode,
-    now: swan_common::Time,
-    mut f: impl FnMut(&mut TrajTrackerNode, M),
-) {
-    loop {
-        match sub.try_recv() {
-            Ok(Some(r)) => f(node, r.msg),
-            Ok(None) => break,
-            Err(e) => {
-                node.reject(now, "undecodable", e);
-                break;
-            }
-        }
-    }
 }
 
 fn main() -> std::process::ExitCode {
@@ -129,36 +108,40 @@ fn run() -> anyhow::Result<()> {
             if tick.jumped_back {
                 node.on_time_jump();
             }
-            each(
-                &traj_sub,
+            traj_sub.drain_into(
                 &mut node,
-                now,
                 |n, m| match convert::trajectory_from_msg(&m) {
                     Ok((_, frame_id, t)) => n.on_trajectory(now, &frame_id, t),
                     Err(e) => n.reject(now, "trajectories_malformed", e),
                 },
+                |n, e| n.reject(now, "undecodable", e),
             );
-            each(
-                &odom_sub,
+            odom_sub.drain_into(
                 &mut node,
-                now,
                 |n, m| match convert::odometry_from_msg(&m) {
                     Ok(o) => n.on_odom(now, &o),
                     Err(e) => n.reject_odom(now, convert::time_from_msg(&m.header.stamp), e),
                 },
+                |n, e| n.reject(now, "undecodable", e),
             );
             for (k, sub) in scan_subs.iter().enumerate() {
-                each(sub, &mut node, now, |n, m| {
-                    match convert::scan_from_msg(&m) {
+                sub.drain_into(
+                    &mut node,
+                    |n, m| match convert::scan_from_msg(&m) {
                         Ok(scan) => n.on_scan(now, k, &scan, &tf),
                         Err(e) => n.reject(now, "scans_malformed", e),
-                    }
-                });
+                    },
+                    |n, e| n.reject(now, "undecodable", e),
+                );
             }
-            each(&people_sub, &mut node, now, |n, m| {
-                let (people, dropped) = convert::people_from_msg(&m, radius);
-                n.on_people(now, &people, dropped);
-            });
+            people_sub.drain_into(
+                &mut node,
+                |n, m| {
+                    let (people, dropped) = convert::people_from_msg(&m, radius);
+                    n.on_people(now, &people, dropped);
+                },
+                |n, e| n.reject(now, "undecodable", e),
+            );
 
             let t0 = Instant::now();
             let c = node.cycle(now);

@@ -17,8 +17,8 @@ use std::time::{Duration, Instant};
 use swan_msgs::convert;
 use swan_msgs::nav_msgs::{OccupancyGrid, Odometry};
 use swan_msgs::swan_msgs::PlannerWeights as WeightsMsg;
+use swan_ros::Qos;
 use swan_ros::rematch::{Rematch, renew};
-use swan_ros::{Qos, Subscription};
 use swan_weight_policy::{Policy, PolicyOptions, WeightPolicyNode, WeightPolicyParams};
 
 const ABOUT: &str = "the learned weight policy (ONNX Runtime) at 1 Hz: \
@@ -29,22 +29,6 @@ const ABOUT: &str = "the learned weight policy (ONNX Runtime) at 1 Hz: \
 fn resolve(path: &str) -> PathBuf {
     let p = Path::new(path);
     std::path::absolute(p).unwrap_or_else(|_| p.to_path_buf())
-}
-
-/// Takes every sample queued on `sub` (bounded, so a flood cannot stall the loop).
-fn drain<M: swan_msgs::RosMessage>(
-    sub: &Subscription<M>,
-    node: &mut WeightPolicyNode,
-    now: swan_common::Time,
-    mut f: impl FnMut(&mut WeightPolicyNode, M),
-) {
-    for _ in 0..1000 {
-        match sub.try_recv() {
-            Ok(Some(r)) => f(node, r.msg),
-            Ok(None) => break,
-            Err(e) => node.reject(now, "undecodable", e),
-        }
-    }
 }
 
 /// A map message into the node (static or people), or counted as malformed.
@@ -156,9 +140,9 @@ fn run() -> anyhow::Result<()> {
                         node.on_time_jump();
                     }
                     // Odometry comes at 50 Hz: only the newest matters, taken here.
-                    drain(&odom, &mut node, now, |n, m| on_odom(n, now, &m));
-                    drain(&static_maps, &mut node, now, |n, m| on_map(n, now, false, &m));
-                    drain(&people_maps, &mut node, now, |n, m| on_map(n, now, true, &m));
+                    odom.drain_into(&mut node, |n,m| on_odom(n, now, &m), |n, e| n.reject(now, "undecodable", e));
+                    static_maps.drain_into(&mut node, |n,m| on_map(n, now, false, &m), |n, e| n.reject(now, "undecodable", e));
+                    people_maps.drain_into(&mut node, |n,m| on_map(n, now, true, &m), |n, e| n.reject(now, "undecodable", e));
                     let t0 = Instant::now();
                     let decision = node.cycle(now, policy.as_mut());
                     inference_s += t0.elapsed().as_secs_f64();
