@@ -207,10 +207,7 @@ pub fn onnx_method(path: &Path) -> Result<Method, ProtocolError> {
         path: path.display().to_string(),
         message: e.to_string(),
     })?;
-    let controller = match p.controller() {
-        swan_weight_policy::Controller::Planner => Controller::Planner,
-        swan_weight_policy::Controller::Dwa => Controller::Dwa,
-    };
+    let controller = p.controller();
     Ok(Method {
         name: policy_name(path),
         kind: MethodKind::Policy {

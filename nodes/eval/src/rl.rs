@@ -36,49 +36,16 @@ use crate::protocol::{ProtocolError, Scene, Setup, scene};
 /// How many decades a weight moves over the action range (the exported model records it).
 pub use swan_common::ACTION_DECADES;
 
+pub use swan_stack::Controller;
+
 /// Action length of the planner's weights policy.
-pub const PLANNER_ACTION_LEN: usize = 5;
+pub const PLANNER_ACTION_LEN: usize = Controller::Planner.action_len();
 /// Action length of the DADWA policy.
-pub const DWA_ACTION_LEN: usize = 4;
+pub const DWA_ACTION_LEN: usize = Controller::Dwa.action_len();
 
-/// Which controller the policy's action drives.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Controller {
-    /// The spatial-temporal planner (the paper's method).
-    Planner,
-    /// The DWA baseline (DADWA when its weights are learned).
-    Dwa,
-}
-
-impl Controller {
-    pub fn as_str(self) -> &'static str {
-        match self {
-            Controller::Planner => "planner",
-            Controller::Dwa => "dwa",
-        }
-    }
-
-    pub fn parse(s: &str) -> Result<Self, RlError> {
-        match s {
-            "planner" => Ok(Controller::Planner),
-            "dwa" => Ok(Controller::Dwa),
-            _ => Err(RlError::UnknownController(s.to_string())),
-        }
-    }
-
-    pub fn action_len(self) -> usize {
-        match self {
-            Controller::Planner => PLANNER_ACTION_LEN,
-            Controller::Dwa => DWA_ACTION_LEN,
-        }
-    }
-
-    fn stack_controller(self) -> swan_stack::Controller {
-        match self {
-            Controller::Planner => swan_stack::Controller::Planner,
-            Controller::Dwa => swan_stack::Controller::Dwa,
-        }
-    }
+/// The controller a training run names (`planner` or `dwa`).
+pub fn parse_controller(s: &str) -> Result<Controller, RlError> {
+    Controller::parse(s).ok_or_else(|| RlError::UnknownController(s.to_string()))
 }
 
 /// The paper's reward constants (section III-C, IV).
@@ -436,7 +403,7 @@ impl RlEnv {
         let config = StackConfig {
             perception: self.params.perception,
             navigation: self.params.navigation,
-            controller: self.params.controller.stack_controller(),
+            controller: self.params.controller,
             weights: Weights::External,
             record_every_ticks: 0,
             model_failure_is_error: true,

@@ -1,7 +1,8 @@
 //! The RL environment: the paper's reward and terminations, determinism, typed refusals.
 
 use swan_eval::rl::{
-    Controller, Outcome, RewardParams, RlEnv, RlError, RlParams, StepResult, VecEnv, step_reward,
+    Controller, Outcome, RewardParams, RlEnv, RlError, RlParams, StepResult, VecEnv,
+    parse_controller, step_reward,
 };
 
 fn params(time_limit_s: f64) -> RlParams {
@@ -384,7 +385,7 @@ fn bad_actions_are_typed_errors() {
         Err(RlError::BadParam(_))
     ));
     assert!(matches!(
-        Controller::parse("mpc"),
+        parse_controller("mpc"),
         Err(RlError::UnknownController(_))
     ));
 }

@@ -87,23 +87,7 @@ impl Navigation {
     }
 }
 
-/// Which controller drives the robot.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Controller {
-    /// The spatial-temporal planner and the trajectory tracker (the paper's method).
-    Planner,
-    /// The DWA baseline, straight to `/cmd_vel` (DADWA when a policy sets its weights).
-    Dwa,
-}
-
-impl Controller {
-    pub fn as_str(self) -> &'static str {
-        match self {
-            Controller::Planner => "planner",
-            Controller::Dwa => "dwa",
-        }
-    }
-}
+pub use swan_weight_policy::Controller;
 
 /// The weights a policy (or a fixed method) sets for one period.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -386,10 +370,7 @@ impl Stack {
                 }
             }
             Weights::Policy(m) => {
-                let model = match m.controller() {
-                    swan_weight_policy::Controller::Planner => Controller::Planner,
-                    swan_weight_policy::Controller::Dwa => Controller::Dwa,
-                };
+                let model = m.controller();
                 if model != config.controller {
                     return Err(StackError::WrongModel {
                         model: model.as_str(),

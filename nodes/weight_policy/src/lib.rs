@@ -40,12 +40,15 @@ pub const MAPS_INPUT: &str = "maps";
 pub const STATE_INPUT: &str = "state";
 pub const ACTION_OUTPUT: &str = "action";
 
-/// Which controller a model sets the weights of (metadata `swan.controller`).
+/// Which controller a policy's action drives: what a model sets the weights of (metadata
+/// `swan.controller`), what a stack is built around, what a training environment trains for.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Controller {
-    /// The spatial-temporal planner: five weights.
+    /// The spatial-temporal planner and the trajectory tracker (the paper's method): five
+    /// weights.
     Planner,
-    /// The DWA baseline (DADWA): four weights.
+    /// The DWA baseline, straight to `/cmd_vel` (DADWA when a policy sets its weights): four
+    /// weights.
     Dwa,
 }
 
@@ -58,14 +61,15 @@ impl Controller {
     }
 
     /// Width of the model's `action` output.
-    pub fn action_len(self) -> usize {
+    pub const fn action_len(self) -> usize {
         match self {
             Controller::Planner => 5,
             Controller::Dwa => 4,
         }
     }
 
-    fn parse(s: &str) -> Option<Self> {
+    /// `planner` or `dwa` (as [`Controller::as_str`] writes them).
+    pub fn parse(s: &str) -> Option<Self> {
         match s {
             "planner" => Some(Controller::Planner),
             "dwa" => Some(Controller::Dwa),

@@ -11,7 +11,7 @@ use std::path::PathBuf;
 use std::sync::Arc;
 
 use swan_eval::rl::{
-    Controller, RewardParams, RlEnv, RlError, RlObs, RlParams, StepInfo, StepResult, VecEnv,
+    RewardParams, RlEnv, RlError, RlObs, RlParams, StepInfo, StepResult, VecEnv, parse_controller,
 };
 use swan_local_maps::{OBS_CELLS, STATE_LEN, TENSOR_LEN};
 use swan_stack::{Navigation, Perception, StackParams};
@@ -85,7 +85,7 @@ fn make_params(a: EnvArgs<'_, '_>) -> PyResult<RlParams> {
     }
     let p = RlParams {
         scene: a.scene.to_string(),
-        controller: Controller::parse(a.controller).map_err(py_err)?,
+        controller: parse_controller(a.controller).map_err(py_err)?,
         time_limit_s: a.time_limit_s,
         max_consecutive_failures: a.max_consecutive_failures,
         time_out_truncates: a.time_out_truncates,

@@ -564,27 +564,7 @@ impl StPlannerNode {
 
     /// A status for a cycle in which the core did not run.
     fn idle_status(&self) -> PlannerStatus {
-        PlannerStatus {
-            source: PlanSource::None,
-            replan_reason: None,
-            success: false,
-            failure: None,
-            warm_started: false,
-            iterations: 0,
-            evaluations: 0,
-            solver_stop: None,
-            terms: Default::default(),
-            cost: f64::NAN,
-            weights: self.planner.weights(),
-            weights_received: false,
-            goal_reached: false,
-            front_end_reached_goal: None,
-            front_end_error: None,
-            consecutive_failures: 0,
-            dropped_people: 0,
-            rejected_inputs: 0,
-            recovering: false,
-        }
+        PlannerStatus::idle(PlanSource::None, self.planner.weights(), false)
     }
 
     fn due_status(&self, now: Time) -> bool {

@@ -304,27 +304,9 @@ impl Planner {
         state: &mut PlannerState,
         input: PlannerInput<'_>,
     ) -> PlannerOutput {
-        let mut status = PlannerStatus {
-            source: PlanSource::Unchanged,
-            replan_reason: None,
-            success: false,
-            failure: None,
-            warm_started: false,
-            iterations: 0,
-            evaluations: 0,
-            solver_stop: None,
-            terms: CostTerms::default(),
-            cost: f64::NAN,
-            weights: state.weights,
-            weights_received: state.weights_received,
-            goal_reached: false,
-            front_end_reached_goal: None,
-            front_end_error: None,
-            consecutive_failures: state.consecutive_failures,
-            dropped_people: 0,
-            rejected_inputs: 0,
-            recovering: false,
-        };
+        let mut status =
+            PlannerStatus::idle(PlanSource::Unchanged, state.weights, state.weights_received);
+        status.consecutive_failures = state.consecutive_failures;
         let now = input.now;
 
         // While backing out, only what concerns the manoeuvre itself ends it early (a

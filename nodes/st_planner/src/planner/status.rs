@@ -90,6 +90,34 @@ pub struct PlannerStatus {
     pub recovering: bool,
 }
 
+impl PlannerStatus {
+    /// A cycle that has done nothing yet: `source`, no replan, no optimisation, `weights` in
+    /// force (`weights_received`: whether they came from outside).
+    pub fn idle(source: PlanSource, weights: PlannerWeights, weights_received: bool) -> Self {
+        Self {
+            source,
+            replan_reason: None,
+            success: false,
+            failure: None,
+            warm_started: false,
+            iterations: 0,
+            evaluations: 0,
+            solver_stop: None,
+            terms: CostTerms::default(),
+            cost: f64::NAN,
+            weights,
+            weights_received,
+            goal_reached: false,
+            front_end_reached_goal: None,
+            front_end_error: None,
+            consecutive_failures: 0,
+            dropped_people: 0,
+            rejected_inputs: 0,
+            recovering: false,
+        }
+    }
+}
+
 impl ReplanReason {
     pub fn as_str(self) -> &'static str {
         match self {
