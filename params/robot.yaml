@@ -7,7 +7,7 @@
 # 0.2 m behind base_link to 0.85 m ahead of it, 0.7 m wide; wheelbase 0.65 m; steering to
 # +-0.6 rad. Two 270-degree 2D lidars at opposite corners (lidar_mounts below). The paper's
 # real-robot test capped the speed threshold at v_th = 0.6 m/s (1.0 m/s in simulation).
-# Checked by nodes/ros/tests/launch_files.rs: every node section is accepted by that node's
+# Checked by nodes/swan/tests/launch_files.rs: every node section is accepted by that node's
 # --check-params.
 
 /**:

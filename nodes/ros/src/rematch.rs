@@ -4,7 +4,7 @@
 //! each other's participants. On rediscovery rustdds puts the remote endpoints it knew back
 //! into its discovery database, but does not match them to the local endpoints again, and the
 //! SEDP samples that would re-announce them can be taken as already seen (measured in
-//! `nodes/ros/tests/two_computers.rs`: the Orin's weights writer never sent to the NUC's
+//! `nodes/swan/tests/two_computers.rs`: the Orin's weights writer never sent to the NUC's
 //! readers again, while both databases listed the other side's endpoint). A local endpoint
 //! created afresh is matched against everything in the database, so an endpoint whose peers
 //! all disappeared from the database and came back is made anew at that moment.

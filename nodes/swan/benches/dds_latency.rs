@@ -1,7 +1,7 @@
 //! DDS publish-to-receive latency of a 1080-beam `sensor_msgs/LaserScan` between two
 //! processes on loopback, through the Swan runtime (ros2-client/RustDDS), sensor-data QoS.
 //!
-//! `cargo bench -p swan-ros --bench dds_latency` (env `SWAN_BENCH_SAMPLES`, default 2000;
+//! `cargo bench -p swan --bench dds_latency` (env `SWAN_BENCH_SAMPLES`, default 2000;
 //! `SWAN_BENCH_RATE_HZ`, default 200). Runs inside its own network namespace when it can
 //! (`tools/netns-run.sh`), else on the host's loopback with a random domain.
 //!

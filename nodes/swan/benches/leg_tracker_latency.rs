@@ -1,7 +1,7 @@
 //! Scan-to-`/people` latency of the `leg_tracker` node over DDS, against `headless_sim` at
 //! real time (training world, two lidars at 10 Hz, 17 people), three processes on loopback.
 //!
-//! `cargo bench -p swan-ros --bench leg_tracker_latency` (env `SWAN_BENCH_SECONDS`, default
+//! `cargo bench -p swan --bench leg_tracker_latency` (env `SWAN_BENCH_SECONDS`, default
 //! 30 wall seconds). Runs inside its own network namespace when it can
 //! (`tools/netns-run.sh`), else on the host's loopback with a random domain.
 //!

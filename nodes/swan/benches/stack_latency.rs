@@ -4,7 +4,7 @@
 //! with `params/<node>.yaml` then `params/stack_sim.yaml`, as `swan sim` starts them) and a
 //! weights publisher at 1 Hz standing in for the policy (`swan_talker`, `source = POLICY`).
 //!
-//! `cargo build --release -p swan-ros --bins && cargo bench -p swan-ros --bench stack_latency`
+//! `cargo build --release -p swan --bins && cargo bench -p swan --bench stack_latency`
 //! (env `SWAN_BENCH_SECONDS`, default 60 wall seconds measured after a 5 s warm-up). Runs in
 //! its own network namespace when it can (`tools/netns-run.sh`), else on the host's loopback
 //! with a domain of its own. Method and figures: docs/performance.md.

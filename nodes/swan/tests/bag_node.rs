@@ -548,6 +548,13 @@ fn replay_is_deterministic_and_matches_expected() -> CaseResult {
             if !ok {
                 return Err(format!("replay of {name} failed:\n{stderr}"));
             }
+            // The effective params of the run, beside the bag's files.
+            let params = std::fs::read_to_string(out.join("params.yaml")).unwrap_or_default();
+            if !params.contains("st_planner:") || !params.contains("rate_hz") {
+                return Err(format!(
+                    "{name}: no effective params in the output:\n{params}"
+                ));
+            }
             outputs.push((out, stdout));
         }
         if outputs[0].1 != outputs[1].1 {

@@ -1,7 +1,7 @@
 //! The whole stack closed-loop over DDS, every node its own process, through `swan-sim` (the
 //! supervisor `swan sim` runs), each case in its own network namespace (tests/support).
 //!
-//! `cargo test -p swan-ros --test closed_loop` (root: network namespaces).
+//! `cargo test -p swan --test closed_loop` (root: network namespaces).
 
 mod support;
 use std::collections::BTreeMap;

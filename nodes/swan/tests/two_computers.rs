@@ -17,7 +17,7 @@
 //! 3 s, or (long) outlasts the DDS participant lease, so both sides forget each other and must
 //! rediscover (swan_ros::rematch).
 //!
-//! `cargo test -p swan-ros --test two_computers` (root: network namespaces). With
+//! `cargo test -p swan --test two_computers` (root: network namespaces). With
 //! `SWAN_TWO_COMPUTERS_REPORT=FILE` a passing run appends what it measured to FILE (one line).
 //!
 //! The case runs in the harness's own namespace (tests/support); inside it this binary

@@ -751,6 +751,11 @@ fn replay(args: &[String]) -> anyhow::Result<()> {
     let wall = Instant::now();
     let counts = bag_replay::run(&bag, &out, &p, mode)?;
     let elapsed = wall.elapsed().as_secs_f64();
+    // The effective params of every node, beside the bag's files (rosbag2 readers go by
+    // metadata.yaml and ignore other files).
+    let effective = out.join("params.yaml");
+    std::fs::write(&effective, p.dump()?)
+        .with_context(|| format!("cannot write {}", effective.display()))?;
     let span = BagReader::open(&bag)?.info().duration_s();
     for (t, n) in &counts.inputs {
         println!("input  {t} {n}");
