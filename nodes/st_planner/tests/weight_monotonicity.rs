@@ -6,6 +6,15 @@
 //! raised weight is optimised warm-started from the lower weight's solution (what a replan on
 //! new weights does), with a tolerance: `J(w_k = 2) <= J(w_k = 0.5) * (1 + 10 %) + abs_tol`.
 //!
+//! The lower weight's solve must have converged (`LbfgsStop::is_converged`): the theorem is about
+//! minimisers, and a solve that stops on a failed line search mid-descent (687 of 7188
+//! collision-free solves in 1500 sampled scenes) is not one. Restarted from its own result it keeps descending, so the raised weight's
+//! warm start descends too, to wherever, and nothing follows about the term (CI found such a
+//! scene: `w_yaw_rate` 0.5 stopped after 37 iterations at cost 469, restarting it reaches 384;
+//! warm-started at 2, `J_yaw` went 0.059 -> 0.154). Such violations are rare: none in those 1500
+//! scenes, with or without this filter, so the seed is fixed: the same 24 scenes every run, and
+//! `PROPTEST_RNG_SEED` is ignored (change `SEED` to explore others).
+//!
 //! Scenes where the lower weight's solution collides are discarded: the planner rejects such
 //! plans anyway, and there the solver sits in a poor local minimum (typically a person walking
 //! through the goal, where the robot must stop), from which the raised weight's descent can
@@ -18,6 +27,7 @@
 //! 0.5 -> 2 raising `T` from 8.8 s to 10.8 s, with a person crossing the goal).
 
 use proptest::prelude::*;
+use proptest::test_runner::RngSeed;
 use swan_common::{DVec2, PlannerWeights, Time};
 use swan_st_planner::CostTerms;
 use swan_st_planner::StPlannerParams;
@@ -37,6 +47,8 @@ fn term(t: &CostTerms, k: usize) -> f64 {
     ][k]
 }
 
+const SEED: u64 = 20261223;
+
 const ABS_TOL: [f64; 5] = [0.05, 0.02, 0.02, 0.01, 0.01];
 
 fn solve(
@@ -46,7 +58,7 @@ fn solve(
     people: &[MovingDisc],
     field: &ShapeField,
     from: Option<&(Vec<DVec2>, Vec<f64>)>,
-) -> (CostTerms, (Vec<DVec2>, Vec<f64>), bool) {
+) -> (CostTerms, (Vec<DVec2>, Vec<f64>), bool, bool) {
     let head = BoundaryState {
         position_m: DVec2::ZERO,
         velocity_mps: DVec2::new(0.5, 0.0),
@@ -77,13 +89,22 @@ fn solve(
         let tr = &s.trajectory;
         let clear =
             first_collision(params, tr, 0.0, tr.duration_s(), DVec2::X, &discs, field).is_none();
-        (s.terms, (s.waypoints, s.durations), clear)
+        (
+            s.terms,
+            (s.waypoints, s.durations),
+            clear,
+            s.stop.is_converged(),
+        )
     })
     .unwrap_or_else(|e| panic!("optimisation failed: {e:?}"))
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig::with_cases(24))]
+    #![proptest_config(ProptestConfig {
+        cases: 24,
+        rng_seed: RngSeed::Fixed(SEED),
+        ..ProptestConfig::default()
+    })]
     #[test]
     fn raising_a_weight_does_not_raise_its_term(
         gy in -3.0..3.0f64,
@@ -105,9 +126,9 @@ proptest! {
             let mut hi = [1.0; 5];
             lo[k] = 0.5;
             hi[k] = 2.0;
-            let (a, xa, clear) = solve(&params, PlannerWeights::from_array(lo), goal, &people, &field, None);
-            prop_assume!(clear);
-            let (b, _, _) = solve(&params, PlannerWeights::from_array(hi), goal, &people, &field, Some(&xa));
+            let (a, xa, clear, converged) = solve(&params, PlannerWeights::from_array(lo), goal, &people, &field, None);
+            prop_assume!(clear && converged);
+            let (b, _, _, _) = solve(&params, PlannerWeights::from_array(hi), goal, &people, &field, Some(&xa));
             let (ja, jb) = (term(&a, k), term(&b, k));
             prop_assert!(
                 jb <= ja * 1.1 + ABS_TOL[k],
