@@ -147,6 +147,12 @@ def parse_args(argv=None):
     p.add_argument("--max-consecutive-failures", type=int, default=10,
                    help="early termination after this many failed controller cycles in a row (10 Hz)")
     p.add_argument("--perception", default="ground_truth", choices=["ground_truth", "leg_tracker"])
+    p.add_argument("--navigation", default="goal", choices=["goal", "route"],
+                   help="goal: straight to the planner (the paper); route: the route planner's path")
+    p.add_argument("--params", type=Path, action="append", default=[],
+                   help="a ROS 2 params file on top of the stack's (repeatable; as swan eval --params)")
+    p.add_argument("--params-dir", type=Path, default=None,
+                   help="where <node>.yaml and stack_sim.yaml are (default ./params, else the repository's)")
     p.add_argument("--rollout-steps", type=int, default=128, help="env steps per env per update")
     p.add_argument("--epochs", type=int, default=4)
     p.add_argument("--minibatch", type=int, default=64)
@@ -243,7 +249,9 @@ def main(argv=None):
     env = swan_gym.SwanVectorEnv(args.envs, threads, scene=args.scene, controller=args.controller,
                                  time_limit_s=args.time_limit_s,
                                  max_consecutive_failures=args.max_consecutive_failures,
-                                 perception=args.perception)
+                                 perception=args.perception, navigation=args.navigation,
+                                 params=[str(p) for p in args.params],
+                                 params_dir=None if args.params_dir is None else str(args.params_dir))
     action_len = env.single_action_space.shape[0]
     policy = Policy(action_len).to(device)
     opt = torch.optim.Adam(policy.actor_param_groups(args.lr_actor, args.lr))
@@ -270,7 +278,11 @@ def main(argv=None):
         for name in ("episodes.csv", "updates.csv"):
             (args.out / name).unlink(missing_ok=True)
     (args.out / "config.json").write_text(json.dumps(
-        {k: (str(v) if isinstance(v, Path) else v) for k, v in vars(args).items()}, indent=2))
+        {k: ([str(x) for x in v] if isinstance(v, list) else str(v) if isinstance(v, Path) else v)
+         for k, v in vars(args).items()}, indent=2))
+    # The stack the policy is trained on: every node's effective params (as swan sim and
+    # swan eval record theirs).
+    (args.out / "params.yaml").write_text(env.effective_params())
 
     ep_file = open(args.out / "episodes.csv", "a", newline="")
     up_file = open(args.out / "updates.csv", "a", newline="")

@@ -2,6 +2,8 @@
 
 Runs with `python -m pytest train/tests` once the extension is built (tools/test-train-env.sh)."""
 
+import os
+import tempfile
 import unittest
 
 import numpy as np
@@ -36,6 +38,29 @@ class SwanEnvTest(unittest.TestCase):
         np.testing.assert_array_equal(after_one_step(1), first[0])
         with self.assertRaises(ValueError):
             short_env(scene="procgen:castle")
+
+    def test_params_files_and_route_navigation_reach_the_stack(self):
+        # The files `swan eval --params` takes: later ones win, and the run can record them.
+        with tempfile.TemporaryDirectory() as d:
+            mine = os.path.join(d, "mine.yaml")
+            with open(mine, "w") as f:
+                f.write("st_planner:\n  ros__parameters:\n    rate_hz: 5.0\n")
+            env = short_env(params=[mine], navigation="route")
+            text = env.effective_params()
+            self.assertIn("mine.yaml", text)
+            self.assertIn("rate_hz: 5.0", text)
+            env.reset(seed=1)
+            obs, _, _, _, info = env.step(np.zeros(5, np.float32))
+            self.assertEqual(obs["maps"].shape, (2, 50, 50))
+            vec = swan_gym.SwanVectorEnv(2, 1, time_limit_s=5.0, params=[mine])
+            self.assertIn("rate_hz: 5.0", vec.effective_params())
+            bad = os.path.join(d, "bad.yaml")
+            with open(bad, "w") as f:
+                f.write("st_planner:\n  ros__parameters:\n    no_such_key: 1\n")
+            with self.assertRaisesRegex(ValueError, "no_such_key"):
+                short_env(params=[bad])
+        with self.assertRaisesRegex(ValueError, "navigation"):
+            short_env(navigation="teleport")
 
     def test_observation_and_reward_contract(self):
         env = short_env(time_limit_s=3.0)

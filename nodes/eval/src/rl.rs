@@ -384,6 +384,15 @@ impl RlEnv {
         &self.params
     }
 
+    /// The effective params of every node of this environment's stack, as a ROS 2 params file
+    /// (what `swan sim` and `swan eval` write to `params.yaml`), for a training run's results.
+    pub fn effective_params(&self) -> Result<String, RlError> {
+        self.setup
+            .params
+            .dump()
+            .map_err(|e| RlError::BadParam(e.to_string()))
+    }
+
     pub fn action_len(&self) -> usize {
         self.params.controller.action_len()
     }
@@ -527,6 +536,14 @@ pub struct VecEnv {
 }
 
 impl VecEnv {
+    /// [`RlEnv::effective_params`]: every env of the vector runs the same params.
+    pub fn effective_params(&self) -> Result<String, RlError> {
+        self.envs
+            .first()
+            .ok_or_else(|| RlError::BadParam("a vec env needs at least one env".into()))?
+            .effective_params()
+    }
+
     pub fn new(params: RlParams, n: usize, threads: usize) -> Result<Self, RlError> {
         if n == 0 {
             return Err(RlError::BadParam("a vec env needs at least one env".into()));

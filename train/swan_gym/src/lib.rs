@@ -179,6 +179,11 @@ impl Env {
         self.inner.action_len()
     }
 
+    /// The effective params of every node of the stack, as a ROS 2 params file.
+    fn effective_params(&self) -> PyResult<String> {
+        self.inner.effective_params().map_err(py_err)
+    }
+
     fn reset<'py>(&mut self, py: Python<'py>, seed: u64) -> PyResult<Obs<'py>> {
         let env = &mut self.inner;
         let obs = py.detach(|| env.reset(seed)).map_err(py_err)?;
@@ -283,6 +288,11 @@ impl VecEnvPy {
     #[getter]
     fn num_envs(&self) -> usize {
         self.inner.len()
+    }
+
+    /// The effective params of every node of the stack, as a ROS 2 params file.
+    fn effective_params(&self) -> PyResult<String> {
+        self.inner.effective_params().map_err(py_err)
     }
 
     fn reset<'py>(&mut self, py: Python<'py>, base_seed: u64) -> PyResult<VecObs<'py>> {

@@ -103,6 +103,10 @@ class SwanEnv(gym.Env):
         maps, state = self._env.reset(int(episode_seed))
         return {"maps": maps, "state": state}, {"seed": int(episode_seed)}
 
+    def effective_params(self) -> str:
+        """Every node's effective params, as a ROS 2 params file (a run's `params.yaml`)."""
+        return self._env.effective_params()
+
     def step(self, action):
         a = np.ascontiguousarray(np.asarray(action, dtype=np.float32).reshape(-1))
         maps, state, reward, terminated, truncated, info = self._env.step(a)
@@ -143,6 +147,10 @@ class SwanVectorEnv(gym.vector.VectorEnv):
             seed = int(np.random.default_rng().integers(0, 2**62))
         maps, state = self._env.reset(int(seed))
         return {"maps": maps, "state": state}, {}
+
+    def effective_params(self) -> str:
+        """Every node's effective params, as a ROS 2 params file (a run's `params.yaml`)."""
+        return self._env.effective_params()
 
     def step(self, actions):
         a = np.ascontiguousarray(np.asarray(actions, dtype=np.float32).reshape(self.num_envs, -1))
