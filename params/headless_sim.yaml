@@ -101,4 +101,7 @@ headless_sim:
         intimate_distance_m: 0.45
         personal_distance_m: 1.2
         stop_on_static_contact: true
+        stopped_speed_mps: 0.05
+        freeze_after_s: 5.0
+        freeze_radius_m: 2.0
     use_sim_time: false

@@ -112,7 +112,7 @@ def swan_eval_binary() -> Path:
     if exe.is_file():
         return exe
     target = Path(os.environ.get("CARGO_TARGET_DIR", ROOT / "target"))
-    subprocess.run(["cargo", "build", "--release", "-q", "-p", "swan-eval", "--bin", "swan-eval"],
+    subprocess.run(["cargo", "build", "--release", "-q", "-p", "swan", "--bin", "swan-eval"],
                    cwd=ROOT, check=True)
     return target / "release" / "swan-eval"
 

@@ -15,3 +15,11 @@ uint64 personal_intrusions      # times a person came within the personal distan
 float64 intimate_time_s         # s with someone within the intimate distance
 float64 personal_time_s         # s with someone within the personal distance
 uint64 invalid_commands         # commands that held NaN or infinity
+float64 straight_line_m         # m, start to goal in a straight line (path efficiency = this / distance_m)
+float64 stopped_time_s          # s slower than the stopped speed
+float64 longest_stop_near_people_s  # s, the longest stop with someone within the freeze radius
+bool froze                      # that stop lasted the freeze time or more
+float64 min_ttc_s               # s, smallest time to collision with a person (0: contact; inf: none)
+float64 rms_jerk_mps3           # m/s^3, RMS jerk along the heading
+float64 turning_rad             # rad, integral of |yaw rate|
+float64 min_turning_rad         # rad, from the start heading to the goal's bearing

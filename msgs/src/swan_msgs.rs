@@ -228,6 +228,21 @@ pub struct EpisodeMetrics {
     /// s
     pub personal_time_s: f64,
     pub invalid_commands: u64,
+    /// m
+    pub straight_line_m: f64,
+    /// s
+    pub stopped_time_s: f64,
+    /// s
+    pub longest_stop_near_people_s: f64,
+    pub froze: bool,
+    /// s
+    pub min_ttc_s: f64,
+    /// m/s^3
+    pub rms_jerk_mps3: f64,
+    /// rad
+    pub turning_rad: f64,
+    /// rad
+    pub min_turning_rad: f64,
 }
 
 impl EpisodeEvent {

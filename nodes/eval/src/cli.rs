@@ -247,13 +247,13 @@ pub fn run(args: &Args, command_line: &str) -> anyhow::Result<Outcome> {
         report::csv(&summaries, &p.scenes, &method_names),
     )?;
     let mut runs_csv = String::from(
-        "scene,method,seed,complete,time_s,distance_m,collided,active_collisions,contact_samples,min_person_distance_m,personal_intrusions,intimate_intrusions,planner_failures,control_cycles,policy_silences,wall_s\n",
+        "scene,method,seed,complete,time_s,distance_m,collided,active_collisions,contact_samples,min_person_distance_m,personal_intrusions,intimate_intrusions,planner_failures,control_cycles,policy_silences,wall_s,path_efficiency,path_irregularity_radpm,intimate_time_s,personal_time_s,min_ttc_s,rms_jerk_mps3,stopped_time_s,longest_stop_near_people_s,froze\n",
     );
     for r in &records {
         let m = &r.metrics;
         let _ = writeln!(
             runs_csv,
-            "{},\"{}\",{},{},{:.3},{:.3},{},{},{},{:.3},{},{},{},{},{},{:.3}",
+            "{},\"{}\",{},{},{:.3},{:.3},{},{},{},{:.3},{},{},{},{},{},{:.3},{:.4},{:.4},{:.2},{:.2},{:.3},{:.3},{:.2},{:.2},{}",
             r.scene,
             r.method,
             r.seed,
@@ -269,7 +269,16 @@ pub fn run(args: &Args, command_line: &str) -> anyhow::Result<Outcome> {
             r.planner_failures,
             r.control_cycles,
             r.policy_silences,
-            r.wall_s
+            r.wall_s,
+            m.path_efficiency(),
+            m.path_irregularity_radpm(),
+            m.intimate_time_s,
+            m.personal_time_s,
+            m.min_ttc_s,
+            m.rms_jerk_mps3,
+            m.stopped_time_s,
+            m.longest_stop_near_people_s,
+            m.froze
         );
     }
     write(&args.out.join("runs.csv"), runs_csv)?;

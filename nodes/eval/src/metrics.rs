@@ -57,6 +57,85 @@ impl Rate {
     }
 }
 
+/// A mean with its 95 % interval (normal approximation, `1.96 s / sqrt(n)`), over `n` values.
+/// NaN mean for no values; the interval is the mean itself for one.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct MeanCi {
+    pub mean: f64,
+    pub lo: f64,
+    pub hi: f64,
+    pub n: u64,
+}
+
+impl MeanCi {
+    /// Of the finite values (NaN and infinity are left out: a metric a run did not define).
+    pub fn of(values: impl Iterator<Item = f64>) -> Self {
+        let v: Vec<f64> = values.filter(|x| x.is_finite()).collect();
+        let n = v.len();
+        if n == 0 {
+            return Self {
+                mean: f64::NAN,
+                lo: f64::NAN,
+                hi: f64::NAN,
+                n: 0,
+            };
+        }
+        let mean = v.iter().sum::<f64>() / n as f64;
+        let half = if n > 1 {
+            let var = v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1) as f64;
+            1.96 * (var / n as f64).sqrt()
+        } else {
+            0.0
+        };
+        Self {
+            mean,
+            lo: mean - half,
+            hi: mean + half,
+            n: n as u64,
+        }
+    }
+}
+
+impl MeanCi {
+    /// The interval cut to the metric's range (a fraction's normal interval can leave [0, 1]).
+    pub fn within(self, min: f64, max: f64) -> Self {
+        Self {
+            lo: self.lo.clamp(min, max),
+            hi: self.hi.clamp(min, max),
+            ..self
+        }
+    }
+}
+
+/// The standard social-navigation metrics of one scene and method (HuNavSim, SEAN, arena-bench
+/// names), each over the runs that define it.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SocialSummary {
+    /// Straight line over path travelled, complete runs.
+    pub path_efficiency: MeanCi,
+    /// Turning beyond what the task needs per metre, rad/m, runs that moved.
+    pub path_irregularity_radpm: MeanCi,
+    /// Each run's smallest distance to people, metres, runs that saw someone.
+    pub min_person_distance_m: MeanCi,
+    /// Fraction of the run's time with someone within the intimate distance.
+    pub intimate_time_fraction: MeanCi,
+    /// Fraction of the run's time with someone within the personal distance.
+    pub personal_time_fraction: MeanCi,
+    /// Each run's smallest time to collision, seconds, runs in which someone approached.
+    pub min_ttc_s: MeanCi,
+    /// RMS jerk along the heading, m/s^3.
+    pub rms_jerk_mps3: MeanCi,
+    /// Time stopped, seconds.
+    pub stopped_time_s: MeanCi,
+    /// Runs with a freeze: stopped `freeze_after_s` or more with someone near.
+    pub froze: Rate,
+    /// Contacts with people that the robot drove into (its closing speed at the contact's start at
+    /// least the person's) and that people walked into; contacts with walls and obstacles are
+    /// the robot's and not counted here.
+    pub robot_initiated_contacts: u64,
+    pub person_initiated_contacts: u64,
+}
+
 /// One scene and method, aggregated.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Summary {
@@ -82,6 +161,39 @@ pub struct Summary {
     pub control_cycles: u64,
     pub mean_planning_ms: f64,
     pub p99_planning_ms: f64,
+    pub social: SocialSummary,
+}
+
+/// The social metrics of a group of runs.
+pub fn social(runs: &[&RunRecord]) -> SocialSummary {
+    let m = || runs.iter().map(|r| &r.metrics);
+    let person_contacts = || {
+        runs.iter()
+            .flat_map(|r| r.contacts.iter())
+            .filter_map(|c| c.person)
+    };
+    let frac = |t: f64, total: f64| if total > 0.0 { t / total } else { f64::NAN };
+    SocialSummary {
+        path_efficiency: MeanCi::of(m().filter(|x| x.complete).map(|x| x.path_efficiency()))
+            .within(0.0, 1.0),
+        path_irregularity_radpm: MeanCi::of(m().map(|x| x.path_irregularity_radpm()))
+            .within(0.0, f64::INFINITY),
+        min_person_distance_m: MeanCi::of(m().map(|x| x.min_person_distance_m)),
+        intimate_time_fraction: MeanCi::of(m().map(|x| frac(x.intimate_time_s, x.time_s)))
+            .within(0.0, 1.0),
+        personal_time_fraction: MeanCi::of(m().map(|x| frac(x.personal_time_s, x.time_s)))
+            .within(0.0, 1.0),
+        min_ttc_s: MeanCi::of(m().map(|x| x.min_ttc_s)).within(0.0, f64::INFINITY),
+        rms_jerk_mps3: MeanCi::of(m().map(|x| x.rms_jerk_mps3)).within(0.0, f64::INFINITY),
+        stopped_time_s: MeanCi::of(m().map(|x| x.stopped_time_s)).within(0.0, f64::INFINITY),
+        froze: Rate::new(m().filter(|x| x.froze).count() as u64, runs.len() as u64),
+        robot_initiated_contacts: person_contacts()
+            .filter(|p| p.robot_closing_mps >= p.person_closing_mps)
+            .count() as u64,
+        person_initiated_contacts: person_contacts()
+            .filter(|p| p.robot_closing_mps < p.person_closing_mps)
+            .count() as u64,
+    }
 }
 
 /// The `q` quantile (0..1) by the nearest-rank method; NaN for no data.
@@ -132,6 +244,7 @@ pub fn summarise(scene: &str, method: &str, runs: &[&RunRecord]) -> Summary {
         control_cycles: runs.iter().map(|r| r.control_cycles).sum(),
         mean_planning_ms,
         p99_planning_ms: quantile(&mut times, 0.99),
+        social: social(runs),
     }
 }
 
@@ -212,6 +325,71 @@ mod tests {
         let s = summarise("s", "m", &[&c]);
         assert!(s.mean_time_s.is_nan() && s.mean_distance_m.is_nan());
         assert_eq!(s.complete.count, 0);
+    }
+
+    #[test]
+    fn mean_intervals_of_known_values() {
+        // 1, 2, 3: mean 2, s = 1, half width 1.96 / sqrt 3.
+        let m = MeanCi::of([1.0, 2.0, 3.0].into_iter());
+        assert_eq!((m.mean, m.n), (2.0, 3));
+        let half = 1.96 / 3f64.sqrt();
+        assert!((m.lo - (2.0 - half)).abs() < 1e-12 && (m.hi - (2.0 + half)).abs() < 1e-12);
+        // Undefined values are left out; one value has no spread; none has no mean.
+        let m = MeanCi::of([f64::INFINITY, 4.0, f64::NAN].into_iter());
+        assert_eq!((m.mean, m.lo, m.hi, m.n), (4.0, 4.0, 4.0, 1));
+        let m = MeanCi::of(std::iter::empty());
+        assert!(m.mean.is_nan() && m.n == 0);
+        // A fraction's interval stays in [0, 1].
+        let m = MeanCi::of([0.0, 0.0, 0.9].into_iter()).within(0.0, 1.0);
+        assert!(
+            m.lo == 0.0 && m.hi < 1.0 && (m.mean - 0.3).abs() < 1e-12,
+            "{m:?}"
+        );
+    }
+
+    #[test]
+    fn social_metrics_of_hand_made_runs() {
+        use swan_sim::sim::ContactWith;
+        use swan_stack::PersonContact;
+        let mut a = run(true, 20.0, 20.0, 0, 0.5);
+        a.metrics.straight_line_m = 16.0;
+        a.metrics.turning_rad = 3.0;
+        a.metrics.min_turning_rad = 1.0;
+        a.metrics.personal_time_s = 5.0;
+        a.metrics.min_ttc_s = 1.5;
+        a.metrics.stopped_time_s = 2.0;
+        let mut b = run(false, 60.0, 0.0, 0, f64::INFINITY);
+        b.metrics.stopped_time_s = 60.0;
+        b.metrics.froze = true;
+        let contact = |robot_closing_mps, person_closing_mps| ContactRecord {
+            with: ContactWith::Person(1),
+            start_s: 1.0,
+            end_s: 1.2,
+            speed_at_start_mps: 0.5,
+            samples: 10,
+            active_samples: 0,
+            person: Some(PersonContact {
+                person_speed_mps: 1.0,
+                bearing_deg: 0.0,
+                robot_closing_mps,
+                person_closing_mps,
+            }),
+            people_limited: false,
+        };
+        a.contacts = vec![contact(0.8, 0.2), contact(0.0, 1.0), contact(0.1, 0.9)];
+        let s = summarise("s", "m", &[&a, &b]).social;
+        // Efficiency and irregularity of the one complete (and moving) run only.
+        assert_eq!((s.path_efficiency.mean, s.path_efficiency.n), (0.8, 1));
+        assert_eq!(s.path_irregularity_radpm.mean, 0.1);
+        assert_eq!(s.min_person_distance_m.n, 1);
+        assert_eq!(s.personal_time_fraction.mean, (0.25 + 0.0) / 2.0);
+        assert_eq!((s.min_ttc_s.mean, s.min_ttc_s.n), (1.5, 1));
+        assert_eq!(s.stopped_time_s.mean, 31.0);
+        assert_eq!((s.froze.count, s.froze.of), (1, 2));
+        assert_eq!(
+            (s.robot_initiated_contacts, s.person_initiated_contacts),
+            (1, 2)
+        );
     }
 
     #[test]

@@ -188,6 +188,57 @@ fn markdown_table(
     out
 }
 
+fn ci(x: &crate::metrics::MeanCi, decimals: usize) -> String {
+    if x.n == 0 {
+        "-".into()
+    } else {
+        format!("{:.d$} [{:.d$}, {:.d$}]", x.mean, x.lo, x.hi, d = decimals)
+    }
+}
+
+/// The standard social metrics, each a mean over the runs that define it with its 95 % interval
+/// (docs/eval.md defines them).
+fn social_markdown(sums: &[Summary], scenes: &[String], methods: &[String]) -> String {
+    let mut out = String::from(
+        "\n## Social metrics (mean [95 % interval] over the runs that define each)\n\n\
+         | Scene | Method | Path efficiency | Irregularity (rad/m) | Min dist people (m) | Intimate time (%) | Personal time (%) | Min TTC (s) | RMS jerk (m/s^3) | Stopped (s) | Froze | Contacts robot / person |\n\
+         |---|---|---|---|---|---|---|---|---|---|---|---|\n",
+    );
+    for s in scenes {
+        for m in methods {
+            let Some(x) = find(sums, s, m) else {
+                continue;
+            };
+            let o = &x.social;
+            let pct = |c: &crate::metrics::MeanCi| crate::metrics::MeanCi {
+                mean: 100.0 * c.mean,
+                lo: 100.0 * c.lo,
+                hi: 100.0 * c.hi,
+                n: c.n,
+            };
+            let _ = writeln!(
+                out,
+                "| {s} | {m} | {} | {} | {} | {} | {} | {} | {} | {} | {}/{} [{:.2}, {:.2}] | {} / {} |",
+                ci(&o.path_efficiency, 3),
+                ci(&o.path_irregularity_radpm, 3),
+                ci(&o.min_person_distance_m, 2),
+                ci(&pct(&o.intimate_time_fraction), 1),
+                ci(&pct(&o.personal_time_fraction), 1),
+                ci(&o.min_ttc_s, 2),
+                ci(&o.rms_jerk_mps3, 2),
+                ci(&o.stopped_time_s, 1),
+                o.froze.count,
+                o.froze.of,
+                o.froze.lo,
+                o.froze.hi,
+                o.robot_initiated_contacts,
+                o.person_initiated_contacts,
+            );
+        }
+    }
+    out
+}
+
 /// The Markdown report: the paper's table, the extra metrics, and the rates' intervals.
 pub fn markdown(sums: &[Summary], scenes: &[String], methods: &[String]) -> String {
     let mut out = String::new();
@@ -195,6 +246,7 @@ pub fn markdown(sums: &[Summary], scenes: &[String], methods: &[String]) -> Stri
     out.push_str(&markdown_table(sums, scenes, methods, &MAIN));
     out.push_str("\n## Beyond the paper\n\n");
     out.push_str(&markdown_table(sums, scenes, methods, &EXTRA));
+    out.push_str(&social_markdown(sums, scenes, methods));
     out.push_str("\n## Rates with 95 % Wilson intervals\n\n| Scene | Method | Complete | Collided runs |\n|---|---|---|---|\n");
     for s in scenes {
         for m in methods {
@@ -266,7 +318,7 @@ pub fn contacts_csv(records: &[RunRecord]) -> String {
 pub fn csv(sums: &[Summary], scenes: &[String], methods: &[String]) -> String {
     let cols: Vec<&Column> = MAIN.iter().chain(EXTRA.iter()).collect();
     let mut out = String::from(
-        "scene,method,runs,complete,complete_lo,complete_hi,mean_time_s,mean_distance_m,collided,collided_lo,collided_hi,tcc,min_person_distance_m,mean_min_person_distance_m,personal_intrusions,intimate_intrusions,planner_failures,control_cycles,mean_planning_ms,p99_planning_ms,best\n",
+        "scene,method,runs,complete,complete_lo,complete_hi,mean_time_s,mean_distance_m,collided,collided_lo,collided_hi,tcc,min_person_distance_m,mean_min_person_distance_m,personal_intrusions,intimate_intrusions,planner_failures,control_cycles,mean_planning_ms,p99_planning_ms,path_efficiency,path_efficiency_lo,path_efficiency_hi,path_irregularity_radpm,min_ttc_s,rms_jerk_mps3,intimate_time_fraction,personal_time_fraction,stopped_time_s,stopped_time_s_lo,stopped_time_s_hi,froze,froze_lo,froze_hi,robot_initiated_contacts,person_initiated_contacts,best\n",
     );
     for s in scenes {
         let rows: Vec<&Summary> = methods.iter().filter_map(|m| find(sums, s, m)).collect();
@@ -287,7 +339,7 @@ pub fn csv(sums: &[Summary], scenes: &[String], methods: &[String]) -> String {
                 .map(|(c, _)| c.header)
                 .collect();
             out.push_str(&format!(
-                "{},\"{}\",{},{},{:.4},{:.4},{:.3},{:.3},{},{:.4},{:.4},{},{:.3},{:.3},{},{},{},{},{:.4},{:.4},\"{}\"\n",
+                "{},\"{}\",{},{},{:.4},{:.4},{:.3},{:.3},{},{:.4},{:.4},{},{:.3},{:.3},{},{},{},{},{:.4},{:.4},{:.4},{:.4},{:.4},{:.4},{:.3},{:.3},{:.4},{:.4},{:.2},{:.2},{:.2},{},{:.4},{:.4},{},{},\"{}\"\n",
                 x.scene,
                 x.method,
                 x.runs,
@@ -308,6 +360,22 @@ pub fn csv(sums: &[Summary], scenes: &[String], methods: &[String]) -> String {
                 x.control_cycles,
                 x.mean_planning_ms,
                 x.p99_planning_ms,
+                x.social.path_efficiency.mean,
+                x.social.path_efficiency.lo,
+                x.social.path_efficiency.hi,
+                x.social.path_irregularity_radpm.mean,
+                x.social.min_ttc_s.mean,
+                x.social.rms_jerk_mps3.mean,
+                x.social.intimate_time_fraction.mean,
+                x.social.personal_time_fraction.mean,
+                x.social.stopped_time_s.mean,
+                x.social.stopped_time_s.lo,
+                x.social.stopped_time_s.hi,
+                x.social.froze.count,
+                x.social.froze.lo,
+                x.social.froze.hi,
+                x.social.robot_initiated_contacts,
+                x.social.person_initiated_contacts,
                 best.join(";")
             ));
         }

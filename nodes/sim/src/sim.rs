@@ -26,6 +26,7 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
+use swan_common::geometry::wrap_angle;
 use swan_common::params::{NodeParams, Violation, check_range};
 use swan_common::{DVec2, Person, Pose2, Time};
 
@@ -45,6 +46,12 @@ pub struct EpisodeParams {
     pub personal_distance_m: f64,
     /// The robot stops dead instead of driving into walls and obstacles (as a real bumper would).
     pub stop_on_static_contact: bool,
+    /// Slower than this the robot counts as stopped (time stopped, freezing), m/s.
+    pub stopped_speed_mps: f64,
+    /// A stop at least this long with someone within `freeze_radius_m` is a freeze, seconds.
+    pub freeze_after_s: f64,
+    /// How near a person must be for a stop to count towards freezing, metres (footprint to body).
+    pub freeze_radius_m: f64,
 }
 
 impl Default for EpisodeParams {
@@ -56,6 +63,9 @@ impl Default for EpisodeParams {
             intimate_distance_m: 0.45,
             personal_distance_m: 1.2,
             stop_on_static_contact: true,
+            stopped_speed_mps: 0.05,
+            freeze_after_s: 5.0,
+            freeze_radius_m: 2.0,
         }
     }
 }
@@ -178,7 +188,10 @@ impl NodeParams for SimParams {
             e.personal_distance_m,
             e.intimate_distance_m,
             10.0,
-        )
+        )?;
+        check_range("episode.stopped_speed_mps", e.stopped_speed_mps, 0.0, 1.0)?;
+        check_range("episode.freeze_after_s", e.freeze_after_s, 0.1, 1e6)?;
+        check_range("episode.freeze_radius_m", e.freeze_radius_m, 0.0, 100.0)
     }
 }
 
@@ -250,8 +263,10 @@ pub enum Event {
     },
 }
 
-/// Per-run metrics: the paper's, plus distances to people.
+/// Per-run metrics: the paper's, and the standard social ones (distances and space intrusions,
+/// time to collision, stops and freezing, path efficiency and irregularity, jerk).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
 pub struct EpisodeMetrics {
     pub complete: bool,
     /// Time from start to goal (or to now / the limit), seconds.
@@ -278,6 +293,50 @@ pub struct EpisodeMetrics {
     pub personal_time_s: f64,
     /// Commands that held NaN or infinity.
     pub invalid_commands: u64,
+    /// Straight-line distance from the start to the goal, metres (path efficiency's numerator).
+    pub straight_line_m: f64,
+    /// Time slower than `stopped_speed_mps`, seconds.
+    pub stopped_time_s: f64,
+    /// Longest stop with someone within `freeze_radius_m` throughout, seconds.
+    pub longest_stop_near_people_s: f64,
+    /// That stop lasted `freeze_after_s` or more.
+    pub froze: bool,
+    /// Smallest time to collision with a person at constant velocities, seconds (0: in contact;
+    /// inf: nobody approached). The gap closes at the two bodies' speeds along the line between
+    /// their centres.
+    pub min_ttc_s: f64,
+    /// Root mean square of the robot's jerk along its heading (second difference of its speed
+    /// at the contact rate), m/s^3.
+    pub rms_jerk_mps3: f64,
+    /// Total turning, the integral of |yaw rate|, radians.
+    pub turning_rad: f64,
+    /// Turning the task needs at the least: from the start heading to the goal's bearing, radians.
+    pub min_turning_rad: f64,
+}
+
+impl EpisodeMetrics {
+    /// Straight line over path travelled (1: straight to the goal); NaN before the robot moved.
+    pub fn path_efficiency(&self) -> f64 {
+        if self.distance_m > 1e-9 {
+            (self.straight_line_m / self.distance_m).min(1.0)
+        } else {
+            f64::NAN
+        }
+    }
+
+    /// Turning beyond what the task needs, per metre travelled, rad/m; NaN before the robot moved.
+    pub fn path_irregularity_radpm(&self) -> f64 {
+        if self.distance_m > 1e-9 {
+            (self.turning_rad - self.min_turning_rad).max(0.0) / self.distance_m
+        } else {
+            f64::NAN
+        }
+    }
+
+    /// Fraction of the episode's time spent stopped (NaN for an empty episode).
+    pub fn stopped_fraction(&self) -> f64 {
+        self.stopped_time_s / self.time_s
+    }
 }
 
 impl Default for EpisodeMetrics {
@@ -297,6 +356,14 @@ impl Default for EpisodeMetrics {
             intimate_time_s: 0.0,
             personal_time_s: 0.0,
             invalid_commands: 0,
+            straight_line_m: 0.0,
+            stopped_time_s: 0.0,
+            longest_stop_near_people_s: 0.0,
+            froze: false,
+            min_ttc_s: f64::INFINITY,
+            rms_jerk_mps3: 0.0,
+            turning_rad: 0.0,
+            min_turning_rad: 0.0,
         }
     }
 }
@@ -352,6 +419,19 @@ pub struct SimState {
     blocked: Option<(StaticId, f64)>,
     in_intimate: Vec<bool>,
     in_personal: Vec<bool>,
+    /// The social metrics' running state, between contact samples.
+    social: SocialSampler,
+}
+
+/// What the metrics that need a history keep between contact samples.
+#[derive(Clone, Debug, Default)]
+struct SocialSampler {
+    stop_near_people_s: f64,
+    /// Speed and acceleration at the last samples (jerk by second differences).
+    last_speed_mps: Option<f64>,
+    last_accel_mps2: Option<f64>,
+    jerk_sq_sum: f64,
+    jerk_samples: u64,
 }
 
 impl SimState {
@@ -503,13 +583,25 @@ impl Sim {
                 start,
                 goal,
                 status: EpisodeStatus::Running,
-                metrics: EpisodeMetrics::default(),
+                metrics: EpisodeMetrics {
+                    straight_line_m: (goal - start.position()).length(),
+                    min_turning_rad: {
+                        let to_goal = goal - start.position();
+                        if to_goal.length() > 1e-9 {
+                            wrap_angle(to_goal.y.atan2(to_goal.x) - start.yaw_rad).abs()
+                        } else {
+                            0.0
+                        }
+                    },
+                    ..EpisodeMetrics::default()
+                },
             },
             lidar_rngs,
             in_contact: Vec::new(),
             blocked: None,
             in_intimate: vec![false; n],
             in_personal: vec![false; n],
+            social: SocialSampler::default(),
         }
     }
 
@@ -666,6 +758,8 @@ impl Sim {
         let active = speed > p.episode.v_safe_mps;
         let m = &mut state.episode.metrics;
         let (mut any_intimate, mut any_personal, mut person_contact) = (false, false, false);
+        let mut anyone_near = false;
+        let robot_velocity = state.robot.velocity_mps();
         for (k, person) in state.crowd.people.iter().enumerate() {
             let d = fp.signed_distance(pose.inverse_transform_point(person.position_m))
                 - person.radius_m;
@@ -677,6 +771,12 @@ impl Sim {
                 continue;
             }
             m.min_person_distance_m = m.min_person_distance_m.min(d);
+            anyone_near |= d < p.episode.freeze_radius_m;
+            m.min_ttc_s = m.min_ttc_s.min(time_to_collision_s(
+                d,
+                person.position_m - pose.position(),
+                person.velocity_mps - robot_velocity,
+            ));
             let intimate = d < p.episode.intimate_distance_m;
             let personal = d < p.episode.personal_distance_m;
             if let Some(flag) = state.in_intimate.get_mut(k) {
@@ -696,6 +796,33 @@ impl Sim {
         }
         let in_contact = !now_contacts.is_empty();
         if running {
+            let speed_now = state.robot.speed_mps;
+            let so = &mut state.social;
+            if speed_now.abs() < p.episode.stopped_speed_mps {
+                m.stopped_time_s += dt;
+                so.stop_near_people_s = if anyone_near {
+                    so.stop_near_people_s + dt
+                } else {
+                    0.0
+                };
+            } else {
+                so.stop_near_people_s = 0.0;
+            }
+            m.longest_stop_near_people_s = m.longest_stop_near_people_s.max(so.stop_near_people_s);
+            // Within a sample's rounding of the threshold.
+            m.froze |= m.longest_stop_near_people_s + 1e-9 >= p.episode.freeze_after_s;
+            m.turning_rad += state.robot.yaw_rate_radps.abs() * dt;
+            if let Some(v0) = so.last_speed_mps {
+                let a = (speed_now - v0) / dt;
+                if let Some(a0) = so.last_accel_mps2 {
+                    let j = (a - a0) / dt;
+                    so.jerk_sq_sum += j * j;
+                    so.jerk_samples += 1;
+                    m.rms_jerk_mps3 = (so.jerk_sq_sum / so.jerk_samples as f64).sqrt();
+                }
+                so.last_accel_mps2 = Some(a);
+            }
+            so.last_speed_mps = Some(speed_now);
             if any_intimate {
                 m.intimate_time_s += dt;
             }
@@ -731,5 +858,24 @@ impl Sim {
         }
         state.in_contact = now_contacts;
         in_contact.then_some(active)
+    }
+}
+
+/// Time until a gap of `gap_m` closes, with the other body at `offset_m` from the robot moving at
+/// `relative_velocity_mps` relative to it (constant velocities, the gap shrinking at the closing
+/// speed along the line between them): 0 when already touching, inf when not closing.
+pub fn time_to_collision_s(gap_m: f64, offset_m: DVec2, relative_velocity_mps: DVec2) -> f64 {
+    if gap_m <= 0.0 {
+        return 0.0;
+    }
+    let dist = offset_m.length();
+    if dist < 1e-9 {
+        return 0.0;
+    }
+    let closing_mps = -relative_velocity_mps.dot(offset_m) / dist;
+    if closing_mps > 1e-9 {
+        gap_m / closing_mps
+    } else {
+        f64::INFINITY
     }
 }

@@ -203,6 +203,106 @@ fn driving_to_the_goal_completes_with_time_and_distance() {
 }
 
 #[test]
+fn a_straight_drive_is_efficient_smooth_and_never_stops() {
+    let s = sim(
+        &LANE
+            .replace("  - route: [[8, 0], [8, 1.5]]\n", "")
+            .replace("pedestrians:\n", ""),
+        SimParams::default(),
+    );
+    let mut st = s.reset(0);
+    let drive = Command {
+        speed_mps: 1.0,
+        steer_rad: 0.0,
+    };
+    for _ in 0..400 {
+        s.step(&mut st, drive, 0.1).expect("step");
+        if st.episode.status != EpisodeStatus::Running {
+            break;
+        }
+    }
+    let m = &st.episode.metrics;
+    assert!(m.complete, "{m:?}");
+    assert_eq!(m.straight_line_m, 17.5);
+    // 17.0 m driven for a 17.5 m straight line: efficiency is capped at 1.
+    assert_eq!(m.path_efficiency(), 1.0);
+    assert!(m.turning_rad < 1e-9 && m.min_turning_rad == 0.0);
+    assert!(m.path_irregularity_radpm() < 1e-9);
+    // Only the start from rest is stopped, and nobody is there to freeze for.
+    assert!(m.stopped_time_s < 0.2, "{m:?}");
+    assert_eq!(m.longest_stop_near_people_s, 0.0);
+    assert!(!m.froze);
+    assert_eq!(m.min_ttc_s, f64::INFINITY);
+    // Jerk only from the speed-up: a spike of a few samples in a 17 s run.
+    assert!(
+        m.rms_jerk_mps3.is_finite() && m.rms_jerk_mps3 > 0.0,
+        "{m:?}"
+    );
+}
+
+#[test]
+fn standing_before_a_person_is_a_freeze_and_their_approach_a_time_to_collision() {
+    let mut params = SimParams::default();
+    params.crowd.robot_strength_mps2 = 0.0;
+    params.crowd.fluctuation_mps2 = 0.0;
+    let s = sim(LANE, params.clone());
+    let mut st = s.reset(0);
+    let p = &mut st.crowd.people[0];
+    // 1.5 m ahead of the nose, standing.
+    p.position_m = DVec2::new(2.5, 0.0);
+    p.velocity_mps = DVec2::ZERO;
+    p.target = 0;
+    p.forward = false;
+    p.pause_left_s = 1e6;
+    for _ in 0..70 {
+        s.step(&mut st, Command::STOP, 0.1).expect("step");
+    }
+    let m = &st.episode.metrics;
+    assert!((m.stopped_time_s - 7.0).abs() < 0.05, "{m:?}");
+    assert!(m.longest_stop_near_people_s > 6.9 && m.froze, "{m:?}");
+    // Standing still in front of a standing person: nothing closes.
+    assert_eq!(m.min_ttc_s, f64::INFINITY);
+    assert!(m.min_person_distance_m > 0.5 && m.min_person_distance_m < 2.0);
+
+    // Someone further away does not make a stop a freeze.
+    params.episode.freeze_radius_m = 0.5;
+    let s = sim(LANE, params);
+    let mut st = s.reset(0);
+    st.crowd.people[0].position_m = DVec2::new(2.5, 0.0);
+    st.crowd.people[0].pause_left_s = 1e6;
+    st.crowd.people[0].velocity_mps = DVec2::ZERO;
+    for _ in 0..70 {
+        s.step(&mut st, Command::STOP, 0.1).expect("step");
+    }
+    assert!(!st.episode.metrics.froze, "{:?}", st.episode.metrics);
+}
+
+#[test]
+fn time_to_collision_closes_the_gap_along_the_line_between_the_bodies() {
+    use swan_sim::sim::time_to_collision_s;
+    // 2 m gap, the person 3 m ahead walking towards the robot at 1 m/s: 2 s.
+    let ttc = time_to_collision_s(2.0, DVec2::new(3.0, 0.0), DVec2::new(-1.0, 0.0));
+    assert!((ttc - 2.0).abs() < 1e-12);
+    // Walking across, not closing; walking away.
+    assert_eq!(
+        time_to_collision_s(2.0, DVec2::new(3.0, 0.0), DVec2::new(0.0, 1.0)),
+        f64::INFINITY
+    );
+    assert_eq!(
+        time_to_collision_s(2.0, DVec2::new(3.0, 0.0), DVec2::new(0.5, 0.0)),
+        f64::INFINITY
+    );
+    // Obliquely: only the closing component counts (45 degrees: 1/sqrt 2 m/s).
+    let ttc = time_to_collision_s(1.0, DVec2::new(1.0, 1.0), DVec2::new(-1.0, 0.0));
+    assert!((ttc - 2f64.sqrt()).abs() < 1e-12);
+    // Touching.
+    assert_eq!(
+        time_to_collision_s(-0.1, DVec2::new(0.3, 0.0), DVec2::ZERO),
+        0.0
+    );
+}
+
+#[test]
 fn time_limit_ends_the_episode_at_sixty_seconds() {
     let s = sim(scenes::TEST3_INDOOR, SimParams::default());
     let mut st = s.reset(9);

@@ -62,6 +62,14 @@ pub fn event_to_msg(
             intimate_time_s: m.intimate_time_s,
             personal_time_s: m.personal_time_s,
             invalid_commands: m.invalid_commands,
+            straight_line_m: m.straight_line_m,
+            stopped_time_s: m.stopped_time_s,
+            longest_stop_near_people_s: m.longest_stop_near_people_s,
+            froze: m.froze,
+            min_ttc_s: m.min_ttc_s,
+            rms_jerk_mps3: m.rms_jerk_mps3,
+            turning_rad: m.turning_rad,
+            min_turning_rad: m.min_turning_rad,
         },
     }
 }

@@ -784,6 +784,10 @@ const COLUMNS: &[&str] = &[
     "min_person_distance_m",
     "intimate_intrusions",
     "personal_intrusions",
+    "stopped_time_s",
+    "froze",
+    "min_ttc_s",
+    "path_efficiency",
     // The weights, seen by swan sim itself: `/st_planner/weights` messages of the episode by
     // source, and the share of the planner's status messages planned on the policy's weights.
     "policy_periods",
@@ -804,6 +808,14 @@ fn row(k: u32, ep: &EpisodeRecord, m: &EpisodeMetrics) -> Vec<String> {
         format!("{:.3}", m.min_person_distance_m),
         m.intimate_intrusions.to_string(),
         m.personal_intrusions.to_string(),
+        format!("{:.1}", m.stopped_time_s),
+        m.froze.to_string(),
+        format!("{:.2}", m.min_ttc_s),
+        if m.distance_m > 1e-9 {
+            format!("{:.3}", (m.straight_line_m / m.distance_m).min(1.0))
+        } else {
+            "-".into()
+        },
         ep.messages("policy").to_string(),
         ep.messages("fallback").to_string(),
         ep.planner_policy_fraction()
