@@ -94,6 +94,22 @@ headless_sim:
         leg_lateral_offset_m: 0.1
         step_length_at_1mps_m: 0.63
         leg_swing_fraction: 0.6
+        # How people treat the robot (nodes/sim/README.md, "Human behaviours"): shares of the
+        # crowd, drawn per person by seed where the scene names no behaviour for the route.
+        behaviours:
+          regular: 1.0
+          distracted: 0.0
+          curious: 0.0
+          scared: 0.0
+          slow: 0.0
+        robot_reaction_log_std: 0.0
+        distracted_notice_m: 0.3
+        curious_range_m: 4.0
+        curious_stop_distance_m: 0.8
+        curious_linger_s: 4.0
+        scared_strength_factor: 3.0
+        scared_range_factor: 3.0
+        slow_speed_factor: 0.5
       episode:
         time_limit_s: 60.0
         goal_tolerance_m: 0.5

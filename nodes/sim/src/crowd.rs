@@ -10,11 +10,15 @@
 //! - the robot: exponential repulsion from the footprint's surface (as a wall that moves);
 //! - a small seeded random force (HM95's fluctuation term).
 //!
+//! How each person treats the robot (distracted, curious, scared, slow, and how strongly they
+//! react) is their [`Behaviour`](crate::behaviour::Behaviour); see [`crate::behaviour`].
+//!
 //! Forces from people and the robot are weighted by HM95's field of view: sources outside
 //! `2 phi = 200 deg` around the walking direction count with `c = 0.5`. Because the soft model
 //! alone lets fast people overlap, positions are then corrected so bodies never overlap and
 //! never cross or penetrate static geometry.
 
+use crate::behaviour::{Behaviour, BehaviourMix, Curiosity, draw_reaction};
 use crate::geom::Segment;
 use crate::world::{RouteMode, World};
 use rand::{Rng, SeedableRng};
@@ -94,6 +98,25 @@ pub struct CrowdParams {
     pub step_length_at_1mps_m: f64,
     /// Fore-aft leg excursion at lidar height as a fraction of half the step length.
     pub leg_swing_fraction: f64,
+    /// Shares of the behaviours among people whose scene route names none.
+    pub behaviours: BehaviourMix,
+    /// Log-normal spread of how strongly each person is pushed away by the robot (a factor of
+    /// mean 1 on `robot_strength_mps2`; 0: everyone alike).
+    pub robot_reaction_log_std: f64,
+    /// A distracted person notices the robot only within this distance of it (arm's length), metres.
+    pub distracted_notice_m: f64,
+    /// A curious person walks up to the robot once it is within this distance, metres.
+    pub curious_range_m: f64,
+    /// ... and stops this far from it, metres.
+    pub curious_stop_distance_m: f64,
+    /// ... and looks this long before going on, seconds.
+    pub curious_linger_s: f64,
+    /// A scared person's robot repulsion is this many times stronger ...
+    pub scared_strength_factor: f64,
+    /// ... and reaches this many times farther.
+    pub scared_range_factor: f64,
+    /// A slow walker's desired speed is this fraction of what it would have been.
+    pub slow_speed_factor: f64,
 }
 
 impl Default for CrowdParams {
@@ -128,6 +151,15 @@ impl Default for CrowdParams {
             leg_lateral_offset_m: 0.1,
             step_length_at_1mps_m: 0.63,
             leg_swing_fraction: 0.6,
+            behaviours: BehaviourMix::default(),
+            robot_reaction_log_std: 0.0,
+            distracted_notice_m: 0.3,
+            curious_range_m: 4.0,
+            curious_stop_distance_m: 0.8,
+            curious_linger_s: 4.0,
+            scared_strength_factor: 3.0,
+            scared_range_factor: 3.0,
+            slow_speed_factor: 0.5,
         }
     }
 }
@@ -212,7 +244,34 @@ impl CrowdParams {
             0.1,
             1.5,
         )?;
-        check_range("leg_swing_fraction", self.leg_swing_fraction, 0.0, 1.0)
+        check_range("leg_swing_fraction", self.leg_swing_fraction, 0.0, 1.0)?;
+        self.behaviours.check().map_err(|v| Violation {
+            key: format!("behaviours.{}", v.key),
+            ..v
+        })?;
+        check_range(
+            "robot_reaction_log_std",
+            self.robot_reaction_log_std,
+            0.0,
+            2.0,
+        )?;
+        check_range("distracted_notice_m", self.distracted_notice_m, 0.0, 50.0)?;
+        check_range("curious_range_m", self.curious_range_m, 0.0, 50.0)?;
+        check_range(
+            "curious_stop_distance_m",
+            self.curious_stop_distance_m,
+            0.1,
+            self.curious_range_m.max(0.1),
+        )?;
+        check_range("curious_linger_s", self.curious_linger_s, 0.0, 600.0)?;
+        check_range(
+            "scared_strength_factor",
+            self.scared_strength_factor,
+            1.0,
+            100.0,
+        )?;
+        check_range("scared_range_factor", self.scared_range_factor, 1.0, 100.0)?;
+        check_range("slow_speed_factor", self.slow_speed_factor, 0.1, 1.0)
     }
 }
 
@@ -241,6 +300,11 @@ pub struct Pedestrian {
     pub legs_m: [DVec2; 2],
     /// Route ends reached so far.
     pub route_ends_reached: u64,
+    pub behaviour: Behaviour,
+    /// Factor on the robot's repulsion (mean 1 over a crowd).
+    pub robot_reaction: f64,
+    /// A curious person's progress (always idle for others).
+    pub curiosity: Curiosity,
 }
 
 impl Pedestrian {
@@ -277,6 +341,9 @@ pub struct CrowdState {
     /// The robot's position at the previous update, for its velocity.
     last_robot_position: Option<DVec2>,
 }
+
+/// Seeds the behaviour draws apart from the crowd's other draws (b"behaviou").
+const BEHAVIOUR_STREAM: u64 = 0x6265_6861_7669_6f75;
 
 fn step_length(params: &CrowdParams, speed: f64) -> f64 {
     params.step_length_at_1mps_m * speed.max(0.0).sqrt()
@@ -341,9 +408,25 @@ impl CrowdState {
                 leg_radius_m: legs,
                 legs_m: [p, p],
                 route_ends_reached: 0,
+                behaviour: Behaviour::Regular,
+                robot_reaction: 1.0,
+                curiosity: Curiosity::Idle,
             };
             place_legs(params, &mut ped);
             people.push(ped);
+        }
+        // Their own stream: the draws above (and so a crowd of regular people) stay as they were.
+        let mut behaviour_rng = ChaCha8Rng::seed_from_u64(seed ^ BEHAVIOUR_STREAM);
+        for ped in &mut people {
+            let u: f64 = behaviour_rng.random();
+            ped.behaviour = world.routes[ped.route]
+                .behaviour
+                .unwrap_or_else(|| params.behaviours.pick(u));
+            ped.robot_reaction = draw_reaction(params.robot_reaction_log_std, &mut behaviour_rng);
+            if ped.behaviour == Behaviour::Slow {
+                ped.desired_speed_mps *= params.slow_speed_factor;
+                ped.velocity_mps *= params.slow_speed_factor;
+            }
         }
         Self {
             people,
@@ -437,14 +520,33 @@ pub fn update(
         _ => DVec2::ZERO,
     };
     state.last_robot_position = robot.map(|rb| rb.pose.position());
+    if let Some((rb, frame)) = robot_frame {
+        for p in &mut state.people {
+            if p.behaviour == Behaviour::Curious {
+                let gap = rb.footprint.signed_distance(frame.localise(p.position_m)) - p.radius_m;
+                p.curiosity = next_curiosity(params, p.curiosity, gap, dt_s);
+            }
+        }
+    }
     for a in 0..n {
         let pa = &state.people[a];
         let route = &world.routes[pa.route];
-        // Desired direction and speed (zero while pausing at a route end).
-        let to_goal = route.points[pa.target] - pa.position_m;
+        // Desired direction and speed (zero while pausing at a route end; a curious person
+        // walks to the robot, then stands).
+        let to_goal = match (pa.curiosity, robot) {
+            (Curiosity::Approaching | Curiosity::Lingering { .. }, Some(rb)) => {
+                rb.pose.position() - pa.position_m
+            }
+            _ => route.points[pa.target] - pa.position_m,
+        };
         let e = to_goal.normalize_or_zero();
-        let v0 = if pa.pause_left_s > 0.0 {
+        let v0 = if pa.pause_left_s > 0.0 || matches!(pa.curiosity, Curiosity::Lingering { .. }) {
             0.0
+        } else if let (Curiosity::Approaching, Some((rb, frame))) = (pa.curiosity, robot_frame) {
+            // Slowing down over the last metre and a half, so as to stand where they meant to.
+            let gap = rb.footprint.signed_distance(frame.localise(pa.position_m)) - pa.radius_m;
+            pa.desired_speed_mps
+                * ((gap - params.curious_stop_distance_m) / CURIOUS_BRAKING_M).clamp(0.0, 1.0)
         } else {
             pa.desired_speed_mps
         };
@@ -490,7 +592,38 @@ pub fn update(
         if let Some((rb, frame)) = robot_frame {
             let local = frame.localise(pa.position_m);
             let sd = rb.footprint.signed_distance(local) - pa.radius_m;
-            if sd < cutoff {
+            let (strength, range, evasion, sees) = match pa.behaviour {
+                Behaviour::Scared => (
+                    params.robot_strength_mps2 * params.scared_strength_factor,
+                    params.robot_range_m * params.scared_range_factor,
+                    params.robot_evasion_factor,
+                    true,
+                ),
+                Behaviour::Distracted => (
+                    params.robot_strength_mps2,
+                    params.robot_range_m,
+                    0.0,
+                    sd < params.distracted_notice_m,
+                ),
+                _ => (
+                    params.robot_strength_mps2,
+                    params.robot_range_m,
+                    params.robot_evasion_factor,
+                    true,
+                ),
+            };
+            // Someone who has come to look is not pushed away, unless almost touching.
+            let sees = sees
+                && (!matches!(
+                    pa.curiosity,
+                    Curiosity::Approaching | Curiosity::Lingering { .. }
+                ) || sd < 0.5 * params.curious_stop_distance_m);
+            let reach = if pa.behaviour == Behaviour::Scared {
+                cutoff.max(10.0 * range)
+            } else {
+                cutoff
+            };
+            if sees && sd < reach {
                 let away = away_from_footprint(rb.footprint, local);
                 let world_away = frame.rotate(away);
                 // Elliptical distance between the footprint now and after the robot's step:
@@ -503,7 +636,7 @@ pub fn update(
                     let sum = sd.max(0.0) + d_next;
                     0.5 * (sum * sum - robot_step.length_squared()).max(0.0).sqrt()
                 };
-                let mag = params.robot_strength_mps2 * (-b / params.robot_range_m).exp();
+                let mag = strength * pa.robot_reaction * (-b / range).exp();
                 let t = world_away.perp();
                 // Slide towards the goal's side; head-on (goal straight behind the robot) pass
                 // on the side the person is already on, which stays stable as it grows.
@@ -514,7 +647,7 @@ pub fn update(
                     let off = frame.rotate(local - rb.footprint.centre()).dot(t);
                     if off < 0.0 { -1.0 } else { 1.0 }
                 };
-                let dir = world_away + t * (side * params.robot_evasion_factor);
+                let dir = world_away + t * (side * evasion);
                 f += dir * mag * fov_weight(params, cos_fov, walk_dir, -world_away, 1.0);
             }
         }
@@ -659,6 +792,28 @@ fn keep_out_of_walls(world: &World, p: &mut Pedestrian) -> bool {
         moved = true;
     }
     moved
+}
+
+/// Over this distance before their stop a curious person slows down, metres.
+const CURIOUS_BRAKING_M: f64 = 1.5;
+
+/// A curious person's next state, `gap_m` from the robot's footprint.
+fn next_curiosity(params: &CrowdParams, now: Curiosity, gap_m: f64, dt_s: f64) -> Curiosity {
+    match now {
+        Curiosity::Idle if gap_m < params.curious_range_m => Curiosity::Approaching,
+        Curiosity::Approaching if gap_m <= params.curious_stop_distance_m + 0.1 => {
+            Curiosity::Lingering {
+                left_s: params.curious_linger_s,
+            }
+        }
+        // The robot drove off before they got there: they lose interest until it comes back.
+        Curiosity::Approaching if gap_m > 2.0 * params.curious_range_m => Curiosity::Idle,
+        Curiosity::Lingering { left_s } if left_s - dt_s <= 0.0 => Curiosity::Satisfied,
+        Curiosity::Lingering { left_s } => Curiosity::Lingering {
+            left_s: left_s - dt_s,
+        },
+        other => other,
+    }
 }
 
 fn advance_route(
@@ -952,6 +1107,152 @@ robot:
             "went round: {}",
             s.people[0].position_m
         );
+    }
+
+    /// One person walking head-on from x = 5 towards a robot standing at the origin (facing
+    /// them), in a 3 m corridor; returns the smallest footprint-to-body gap and the person.
+    fn head_on(behaviour: &str, params: CrowdParams, steps: usize) -> (f64, Pedestrian) {
+        let w = corridor(&format!(
+            "  - route: [[5, 0.1], [-9, 0.1]]\n    speed_mps: 1.0\n    behaviour: {behaviour}"
+        ));
+        let fp = Footprint {
+            front_m: 0.85,
+            rear_m: 0.2,
+            width_m: 0.7,
+        };
+        let mut s = CrowdState::spawn(&params, &w, 2, &[]);
+        s.people[0].position_m = DVec2::new(5.0, 0.1);
+        s.people[0].target = 1;
+        s.people[0].forward = true;
+        let pose = Pose2::new(0.0, 0.0, 0.0);
+        let mut min_gap = f64::INFINITY;
+        for _ in 0..steps {
+            update(
+                &params,
+                &w,
+                &mut s,
+                Some(RobotObstacle {
+                    footprint: &fp,
+                    pose,
+                }),
+                0.02,
+            );
+            let q = &s.people[0];
+            min_gap = min_gap
+                .min(fp.signed_distance(pose.inverse_transform_point(q.position_m)) - q.radius_m);
+        }
+        (min_gap, s.people[0].clone())
+    }
+
+    #[test]
+    fn scared_people_keep_a_wide_berth_and_distracted_ones_come_close() {
+        let p = CrowdParams {
+            fluctuation_mps2: 0.0,
+            ..quiet()
+        };
+        let (regular, _) = head_on("regular", p.clone(), 300);
+        let (scared, _) = head_on("scared", p.clone(), 300);
+        let (distracted, _) = head_on("distracted", p.clone(), 300);
+        assert!(
+            scared > regular + 0.2,
+            "scared {scared} vs regular {regular}"
+        );
+        assert!(
+            distracted < regular - 0.05,
+            "distracted {distracted} vs regular {regular}"
+        );
+        // A stronger reaction keeps a regular person farther off, a weaker one lets them closer.
+        let mut q = p.clone();
+        q.robot_reaction_log_std = 0.0;
+        let (_, person) = head_on("regular", q, 1);
+        assert_eq!(person.robot_reaction, 1.0);
+    }
+
+    #[test]
+    fn a_curious_person_walks_up_stops_looks_and_goes_on() {
+        let p = CrowdParams {
+            fluctuation_mps2: 0.0,
+            ..quiet()
+        };
+        // Walking up from 5 m at 1 m/s: there within about 4 s, then standing 4 s.
+        let (_, at_6s) = head_on("curious", p.clone(), 300);
+        assert!(
+            matches!(at_6s.curiosity, Curiosity::Lingering { .. }),
+            "{:?} at {}",
+            at_6s.curiosity,
+            at_6s.position_m
+        );
+        assert!(at_6s.velocity_mps.length() < 0.1, "{}", at_6s.velocity_mps);
+        // Standing about the stop distance (0.8 m) from the robot's front.
+        let gap = at_6s.position_m.x - 0.85 - at_6s.radius_m;
+        assert!((gap - 0.8).abs() < 0.15, "{gap}");
+        let (_, at_18s) = head_on("curious", p.clone(), 900);
+        assert_eq!(at_18s.curiosity, Curiosity::Satisfied);
+        // ... and then walked round it, on their way to x = -9.
+        assert!(at_18s.position_m.x < 0.0, "{}", at_18s.position_m);
+    }
+
+    #[test]
+    fn slow_walkers_and_the_mix_come_from_their_own_draws() {
+        let w = corridor(
+            "  - route: [[-9, 0.5], [9, 0.5]]\n  - route: [[-9, -0.5], [9, -0.5]]\n    behaviour: slow",
+        );
+        let unpinned =
+            corridor("  - route: [[-9, 0.5], [9, 0.5]]\n  - route: [[-9, -0.5], [9, -0.5]]");
+        let plain = CrowdState::spawn(&quiet(), &unpinned, 4, &[]);
+        let mixed_params = CrowdParams {
+            behaviours: BehaviourMix {
+                regular: 0.0,
+                scared: 1.0,
+                ..BehaviourMix::default()
+            },
+            robot_reaction_log_std: 0.5,
+            ..quiet()
+        };
+        let mixed = CrowdState::spawn(&mixed_params, &w, 4, &[]);
+        // The scene's pin wins over the mix; the mix fills the rest.
+        assert_eq!(mixed.people[0].behaviour, Behaviour::Scared);
+        assert_eq!(mixed.people[1].behaviour, Behaviour::Slow);
+        assert_eq!(plain.people[0].behaviour, Behaviour::Regular);
+        // Slow: half the speed the same seed gives a regular walker.
+        assert_eq!(
+            mixed.people[1].desired_speed_mps,
+            0.5 * plain.people[1].desired_speed_mps
+        );
+        // Everything else drawn as without behaviours: same places, radii, speeds.
+        assert_eq!(mixed.people[0].position_m, plain.people[0].position_m);
+        assert_eq!(mixed.people[0].radius_m, plain.people[0].radius_m);
+        assert_eq!(
+            mixed.people[0].desired_speed_mps,
+            plain.people[0].desired_speed_mps
+        );
+        assert_ne!(mixed.people[0].robot_reaction, 1.0);
+        assert_eq!(plain.people[0].robot_reaction, 1.0);
+    }
+
+    #[test]
+    fn a_bad_behaviour_mix_names_its_entry() {
+        let bad = CrowdParams {
+            behaviours: BehaviourMix {
+                distracted: -1.0,
+                ..BehaviourMix::default()
+            },
+            ..CrowdParams::default()
+        };
+        assert_eq!(
+            bad.check().expect_err("negative share").key,
+            "behaviours.distracted"
+        );
+        let typo: Result<CrowdParams, _> =
+            serde_yaml_ng::from_str("behaviours:\n  regular: 0.5\n  distractd: 0.5\n");
+        let e = typo.expect_err("typo").to_string();
+        assert!(e.contains("distractd"), "{e}");
+        let unknown: Result<World, _> = World::from_yaml(
+            "name: x\nbounds: [-5, -5, 5, 5]\npedestrians:\n  - route: [[0, 0], [1, 0]]\n    behaviour: sleepy\nrobot:\n  starts: [[-4, 0, 0]]\n  goals: [[4, 0]]\n",
+            Path::new("x.yaml"),
+        );
+        let e = unknown.expect_err("unknown behaviour").to_string();
+        assert!(e.contains("sleepy") && e.contains("x.yaml"), "{e}");
     }
 
     proptest::proptest! {

@@ -205,6 +205,7 @@ fn ped(route: &[DVec2]) -> PedestrianSpec {
         route: route.iter().map(|p| [p.x, p.y]).collect(),
         mode: Default::default(),
         speed_mps: None,
+        behaviour: None,
     }
 }
 

@@ -4,6 +4,7 @@
 //! Validation errors name the file and the entry, e.g.
 //! `scenes/x.yaml: pedestrians[3].route[1]: point (2, 4) inside obstacle 2`.
 
+use crate::behaviour::Behaviour;
 use crate::geom::{Segment, point_in_polygon, polygon_area, polygon_touches_segment};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
@@ -81,6 +82,9 @@ pub struct PedestrianSpec {
     /// Fixed desired walking speed, m/s; drawn per person (seeded) when absent.
     #[serde(default)]
     pub speed_mps: Option<f64>,
+    /// How this person treats the robot; drawn from the crowd's `behaviours` mix when absent.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub behaviour: Option<Behaviour>,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -144,6 +148,7 @@ pub struct Route {
     pub points: Vec<DVec2>,
     pub mode: RouteMode,
     pub speed_mps: Option<f64>,
+    pub behaviour: Option<Behaviour>,
 }
 
 /// A loaded, validated scene.
@@ -430,6 +435,7 @@ impl World {
                 points: pts,
                 mode: ped.mode,
                 speed_mps: ped.speed_mps,
+                behaviour: ped.behaviour,
             });
         }
 

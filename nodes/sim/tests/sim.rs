@@ -589,6 +589,7 @@ mod arbitrary_scenes {
                     mode: [RouteMode::BackAndForth, RouteMode::Loop, RouteMode::Respawn]
                         [m as usize],
                     speed_mps: None,
+                    behaviour: None,
                 }
             }),
             0..6,
@@ -640,6 +641,7 @@ mod arbitrary_scenes {
                     mode: [RouteMode::BackAndForth, RouteMode::Loop, RouteMode::Respawn]
                         [m as usize],
                     speed_mps,
+                    behaviour: None,
                 }),
             0..5,
         );

@@ -70,6 +70,7 @@ pub fn junction_scene() -> SceneFile {
             route: vec![a, [0.0 + off * 0.5, 0.0 - off * 0.5], b],
             mode: RouteMode::BackAndForth,
             speed_mps: None,
+            behaviour: None,
         });
     }
     SceneFile {
@@ -107,6 +108,7 @@ pub fn open31_scene() -> SceneFile {
             route: vec![p, q],
             mode: RouteMode::BackAndForth,
             speed_mps: None,
+            behaviour: None,
         });
     }
     SceneFile {
@@ -212,6 +214,7 @@ pub fn random_scene(rng: &mut ChaCha8Rng) -> SceneFile {
             route: vec![a, b],
             mode: RouteMode::BackAndForth,
             speed_mps: None,
+            behaviour: None,
         });
     }
     SceneFile {
