@@ -23,6 +23,8 @@ the params the nodes read
 usage: swan eval [OPTIONS]
   --scenes LIST      comma-separated scenes: built-in (test1_obstacles,test2_crowd,test3_indoor,
                      the default; training), a scene file, or a generated world procgen:FAMILY:SEED
+  --suite DIR        every scene file (*.yaml) in DIR instead of --scenes, e.g. params/scenarios
+                     (the scenario suite; results name each by its `name`)
   --runs N           runs per scene and method (default 100); seeds are SEED..SEED+N for every method
   --seed SEED        first seed (default 1)
   --methods LIST     all (the paper's six fixed sets + DWA), paper, dwa, a name such as ST(all=1)
@@ -64,6 +66,22 @@ fn value<'a>(it: &mut impl Iterator<Item = &'a String>, flag: &str) -> anyhow::R
         .with_context(|| format!("{flag} needs a value\n\n{USAGE}"))
 }
 
+/// The scene files of a suite folder (`*.yaml`, by file name), for `--suite DIR`.
+pub fn suite_scenes(dir: &Path) -> anyhow::Result<Vec<String>> {
+    let entries = std::fs::read_dir(dir)
+        .with_context(|| format!("--suite {}: not a folder", dir.display()))?;
+    let mut files: Vec<String> = entries
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.is_file() && p.extension().is_some_and(|x| x == "yaml" || x == "yml"))
+        .map(|p| p.display().to_string())
+        .collect();
+    files.sort();
+    if files.is_empty() {
+        bail!("--suite {}: no scene files (*.yaml) in it", dir.display());
+    }
+    Ok(files)
+}
+
 /// Parses the arguments after the program name; `Ok(None)` for `--help`.
 pub fn parse(args: &[String]) -> anyhow::Result<Option<Args>> {
     let mut scenes = "test1_obstacles,test2_crowd,test3_indoor".to_string();
@@ -79,11 +97,13 @@ pub fn parse(args: &[String]) -> anyhow::Result<Option<Args>> {
     let mut progress = true;
     let mut plots = true;
     let mut time_limit_s: Option<f64> = None;
+    let mut suite: Option<PathBuf> = None;
     let mut it = args.iter();
     while let Some(a) = it.next() {
         match a.as_str() {
             "-h" | "--help" => return Ok(None),
             "--scenes" => scenes = value(&mut it, a)?.to_string(),
+            "--suite" => suite = Some(PathBuf::from(value(&mut it, a)?)),
             "--runs" => {
                 runs = value(&mut it, a)?
                     .parse()
@@ -134,12 +154,15 @@ pub fn parse(args: &[String]) -> anyhow::Result<Option<Args>> {
             other => bail!("unknown argument `{other}`\n\n{USAGE}"),
         }
     }
-    let scenes: Vec<String> = scenes
+    let mut scenes: Vec<String> = scenes
         .split(',')
         .map(str::trim)
         .filter(|s| !s.is_empty())
         .map(String::from)
         .collect();
+    if let Some(dir) = &suite {
+        scenes = suite_scenes(dir)?;
+    }
     if scenes.is_empty() {
         bail!("--scenes is empty");
     }
@@ -213,8 +236,10 @@ pub fn run(args: &Args, command_line: &str) -> anyhow::Result<Outcome> {
     let records = protocol::run(p, &setup)?;
     let wall_s = t0.elapsed().as_secs_f64();
     let method_names: Vec<String> = p.methods.iter().map(|m| m.name.clone()).collect();
+    // Results name scenes as the runs do: a file's scene by its `name`.
+    let scene_names = protocol::scene_labels(&p.scenes)?;
     let mut summaries = Vec::new();
-    for s in &p.scenes {
+    for s in &scene_names {
         for m in &method_names {
             let rs: Vec<&RunRecord> = records
                 .iter()
@@ -232,19 +257,19 @@ pub fn run(args: &Args, command_line: &str) -> anyhow::Result<Outcome> {
         p.threads,
         wall_s
     );
-    md.push_str(&report::markdown(&summaries, &p.scenes, &method_names));
+    md.push_str(&report::markdown(&summaries, &scene_names, &method_names));
     md.push_str("\n## Plot legend\n\nBars and lines in this order of colours: ");
     for (i, m) in method_names.iter().enumerate() {
         let c = report::PALETTE[i % report::PALETTE.len()];
         let _ = write!(md, "{m} = rgb({},{},{}); ", c[0], c[1], c[2]);
     }
     md.push_str("\nGroups left to right: ");
-    md.push_str(&p.scenes.join(", "));
+    md.push_str(&scene_names.join(", "));
     md.push('\n');
     write(&args.out.join("table.md"), &md)?;
     write(
         &args.out.join("table.csv"),
-        report::csv(&summaries, &p.scenes, &method_names),
+        report::csv(&summaries, &scene_names, &method_names),
     )?;
     let mut runs_csv = String::from(
         "scene,method,seed,complete,time_s,distance_m,collided,active_collisions,contact_samples,min_person_distance_m,personal_intrusions,intimate_intrusions,planner_failures,control_cycles,policy_silences,wall_s,path_efficiency,path_irregularity_radpm,intimate_time_s,personal_time_s,min_ttc_s,rms_jerk_mps3,stopped_time_s,longest_stop_near_people_s,froze\n",
@@ -337,6 +362,7 @@ fn plots(
     methods: &[String],
 ) -> anyhow::Result<()> {
     let p = &args.protocol;
+    let scene_names = protocol::scene_labels(&p.scenes)?;
     let dir = args.out.join("plots");
     std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
     type Metric = (&'static str, fn(&Summary) -> f64);
@@ -349,8 +375,7 @@ fn plots(
         ("personal_intrusions", |s| s.personal_intrusions as f64),
     ];
     for (name, f) in metrics {
-        let values: Vec<Vec<f64>> = p
-            .scenes
+        let values: Vec<Vec<f64>> = scene_names
             .iter()
             .map(|s| {
                 methods

@@ -274,6 +274,7 @@ pub struct Setup {
 /// A scene as the harness knows it: its world, and its prior map for route navigation.
 #[derive(Debug)]
 pub struct Scene {
+    /// What results call it: a scene file's `name`, else the built-in or generated name asked for.
     pub name: String,
     pub sim: Arc<Sim>,
     pub prior_map: Option<GridMap<i8>>,
@@ -282,8 +283,20 @@ pub struct Scene {
 /// The world of `scene`: a scene file, a built-in scene's name, or a generated one
 /// (`procgen:SEED`, `procgen:FAMILY:SEED`).
 pub fn scene_world(scene: &str) -> Result<World, ProtocolError> {
+    labelled_world(scene).map(|(w, _)| w)
+}
+
+/// The world of `scene` and how results name it: a scene file by its `name`, a built-in or
+/// generated scene by what was asked.
+fn labelled_world(scene: &str) -> Result<(World, String), ProtocolError> {
     swan_sim::scenes::find(scene)
-        .map(|(w, _)| w)
+        .map(|(w, source)| {
+            let label = match source {
+                swan_sim::scenes::SceneSource::File(_) => w.name.clone(),
+                _ => scene.to_string(),
+            };
+            (w, label)
+        })
         .map_err(|e| match e {
             swan_sim::world::SceneError::Unknown { .. } => {
                 ProtocolError::UnknownScene(scene.to_string())
@@ -295,10 +308,31 @@ pub fn scene_world(scene: &str) -> Result<World, ProtocolError> {
         })
 }
 
+/// How the results of `scenes` name them, in order (see [`Scene::name`]); two scenes of one
+/// name are an error, since their rows could not be told apart.
+pub fn scene_labels(scenes: &[String]) -> Result<Vec<String>, ProtocolError> {
+    let mut labels: Vec<String> = Vec::with_capacity(scenes.len());
+    for (i, s) in scenes.iter().enumerate() {
+        let (_, label) = labelled_world(s)?;
+        if let Some(j) = labels.iter().position(|l| *l == label) {
+            return Err(ProtocolError::Scene {
+                scene: s.clone(),
+                message: format!(
+                    "named `{label}` like `{}`: results are by name, so give one of them another `name:`",
+                    scenes[j]
+                ),
+            });
+        }
+        debug_assert_eq!(labels.len(), i);
+        labels.push(label);
+    }
+    Ok(labels)
+}
+
 /// The simulator of `scene` on the stack's simulator params, and the scene's prior map when
 /// the runs navigate by route.
 pub fn scene(scene: &str, setup: &Setup, navigation: Navigation) -> Result<Scene, ProtocolError> {
-    let world = scene_world(scene)?;
+    let (world, label) = labelled_world(scene)?;
     let hp = &setup.params.headless_sim;
     let prior_map = match navigation {
         Navigation::Goal => None,
@@ -322,7 +356,7 @@ pub fn scene(scene: &str, setup: &Setup, navigation: Navigation) -> Result<Scene
         source,
     })?;
     Ok(Scene {
-        name: scene.to_string(),
+        name: label,
         sim: Arc::new(sim),
         prior_map,
     })
@@ -409,6 +443,7 @@ fn fmt_secs(s: f64) -> String {
 
 /// Runs the protocol; records come back in (scene, method, seed) order.
 pub fn run(protocol: &Protocol, setup: &Setup) -> Result<Vec<RunRecord>, ProtocolError> {
+    let labels = scene_labels(&protocol.scenes)?;
     let mut scenes = BTreeMap::new();
     for s in &protocol.scenes {
         scenes.insert(s.clone(), scene(s, setup, protocol.navigation)?);
@@ -474,12 +509,12 @@ pub fn run(protocol: &Protocol, setup: &Setup) -> Result<Vec<RunRecord>, Protoco
     }
     out.sort_by(|a, b| {
         let ka = (
-            protocol.scenes.iter().position(|s| *s == a.scene),
+            labels.iter().position(|s| *s == a.scene),
             protocol.methods.iter().position(|m| m.name == a.method),
             a.seed,
         );
         let kb = (
-            protocol.scenes.iter().position(|s| *s == b.scene),
+            labels.iter().position(|s| *s == b.scene),
             protocol.methods.iter().position(|m| m.name == b.method),
             b.seed,
         );

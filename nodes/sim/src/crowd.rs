@@ -373,7 +373,14 @@ impl CrowdState {
             // A few tries for a free spot; a crowded route may leave a person overlapping,
             // which the position correction resolves within a few steps.
             let mut placed = None;
-            for _ in 0..20 {
+            // One point: they stand there.
+            let tries = if pts.len() == 1 {
+                placed = Some((pts[0], 0));
+                0
+            } else {
+                20
+            };
+            for _ in 0..tries {
                 let mut s = rng.random::<f64>() * total;
                 let mut k = 0;
                 while k + 1 < lens.len() && s > lens[k] {
@@ -391,7 +398,11 @@ impl CrowdState {
                 }
             }
             let Some((p, k)) = placed else { continue };
-            let target = if forward { k + 1 } else { k };
+            let target = if forward {
+                (k + 1).min(pts.len() - 1)
+            } else {
+                k
+            };
             let dir = (pts[target] - p).normalize_or_zero();
             let mut ped = Pedestrian {
                 id: i as u64,
@@ -542,6 +553,13 @@ pub fn update(
         let e = to_goal.normalize_or_zero();
         let v0 = if pa.pause_left_s > 0.0 || matches!(pa.curiosity, Curiosity::Lingering { .. }) {
             0.0
+        } else if route.points.len() == 1 && pa.curiosity != Curiosity::Approaching {
+            // Standing: back to their spot at a stroll when pushed off it.
+            if to_goal.length() > STANDING_SLACK_M {
+                0.5 * pa.desired_speed_mps
+            } else {
+                0.0
+            }
         } else if let (Curiosity::Approaching, Some((rb, frame))) = (pa.curiosity, robot_frame) {
             // Slowing down over the last metre and a half, so as to stand where they meant to.
             let gap = rb.footprint.signed_distance(frame.localise(pa.position_m)) - pa.radius_m;
@@ -794,6 +812,9 @@ fn keep_out_of_walls(world: &World, p: &mut Pedestrian) -> bool {
     moved
 }
 
+/// A standing person steps back to their spot once pushed farther than this from it, metres.
+const STANDING_SLACK_M: f64 = 0.2;
+
 /// Over this distance before their stop a curious person slows down, metres.
 const CURIOUS_BRAKING_M: f64 = 1.5;
 
@@ -828,6 +849,9 @@ fn advance_route(
         return;
     }
     let route = &world.routes[p.route];
+    if route.points.len() == 1 {
+        return;
+    }
     let last = route.points.len() - 1;
     if (route.points[p.target] - p.position_m).length() > params.waypoint_tolerance_m {
         return;
@@ -1228,6 +1252,38 @@ robot:
         );
         assert_ne!(mixed.people[0].robot_reaction, 1.0);
         assert_eq!(plain.people[0].robot_reaction, 1.0);
+    }
+
+    #[test]
+    fn a_one_point_route_is_a_person_standing_who_steps_back_when_pushed() {
+        let w = corridor("  - route: [[2, 0.5]]\n  - route: [[-2, -0.5]]\n    mode: respawn");
+        let p = CrowdParams {
+            fluctuation_mps2: 0.0,
+            ..quiet()
+        };
+        let mut s = CrowdState::spawn(&p, &w, 7, &[]);
+        assert_eq!(s.people[0].position_m, DVec2::new(2.0, 0.5));
+        assert_eq!(s.people[0].velocity_mps, DVec2::ZERO);
+        for _ in 0..100 {
+            update(&p, &w, &mut s, None, 0.02);
+        }
+        // Within the slack of their spot (the wall 1 m away pushes a little).
+        assert!(
+            (s.people[0].position_m - DVec2::new(2.0, 0.5)).length() <= STANDING_SLACK_M + 0.05
+        );
+        // Pushed a metre off their spot, they walk back and stand again.
+        s.people[0].position_m = DVec2::new(3.0, 0.5);
+        for _ in 0..500 {
+            update(&p, &w, &mut s, None, 0.02);
+        }
+        let q = &s.people[0];
+        assert!(
+            (q.position_m - DVec2::new(2.0, 0.5)).length() <= STANDING_SLACK_M + 0.05,
+            "{}",
+            q.position_m
+        );
+        assert!(q.velocity_mps.length() < 0.05, "{}", q.velocity_mps);
+        assert_eq!(q.route_ends_reached, 0);
     }
 
     #[test]

@@ -485,10 +485,10 @@ impl Sim {
         if world.goals.is_empty() {
             return Err(bad("robot.goals", "needs at least one goal"));
         }
-        if let Some(i) = world.routes.iter().position(|r| r.points.len() < 2) {
+        if let Some(i) = world.routes.iter().position(|r| r.points.is_empty()) {
             return Err(bad(
                 &format!("pedestrians[{i}].route"),
-                "needs at least 2 points",
+                "needs at least 1 point",
             ));
         }
         if world.segments.len() != world.segment_owner.len() {

@@ -75,7 +75,8 @@ pub enum RouteMode {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct PedestrianSpec {
-    /// Way points `[x, y]`, metres, at least two; the person walks straight between them.
+    /// Way points `[x, y]`, metres; the person walks straight between them. One point: a person
+    /// standing there (in a conversation, a queue), who steps back to it when pushed away.
     pub route: Vec<[f64; 2]>,
     #[serde(default)]
     pub mode: RouteMode,
@@ -384,10 +385,10 @@ impl World {
 
         let mut routes = Vec::new();
         for (i, ped) in file.pedestrians.iter().enumerate() {
-            if ped.route.len() < 2 {
+            if ped.route.is_empty() {
                 return Err(bad(
                     format!("pedestrians[{i}].route"),
-                    "needs at least 2 points".into(),
+                    "needs at least 1 point (one: a person standing there)".into(),
                 ));
             }
             if let Some(s) = ped.speed_mps
@@ -419,7 +420,7 @@ impl World {
                 }
                 pts.push(p);
             }
-            if ped.mode == RouteMode::Loop {
+            if ped.mode == RouteMode::Loop && pts.len() > 1 {
                 let closing = Segment::new(pts[pts.len() - 1], pts[0]);
                 if let Some(id) = world_probe.first_crossing(&closing) {
                     return Err(bad(
