@@ -43,8 +43,9 @@ usage: swan eval [OPTIONS]
   --time-limit-s T   episode time limit (default: the params', 60 s: the paper's completeness limit)
   -h, --help         this text
 
-The results directory gets table.md, table.csv, runs.csv, contacts.csv, command.txt (the command,
-the seeds, perception, navigation) and params.yaml (the effective params of every node).
+The results directory gets table.md, overview.md (a row per scene), scenes/<scene>.md, table.csv,
+runs.csv, contacts.csv, command.txt (the command, the seeds, perception, navigation) and
+params.yaml (the effective params of every node).
 ";
 
 /// Parsed arguments.
@@ -267,6 +268,32 @@ pub fn run(args: &Args, command_line: &str) -> anyhow::Result<Outcome> {
     md.push_str(&scene_names.join(", "));
     md.push('\n');
     write(&args.out.join("table.md"), &md)?;
+    // A suite's table is too wide to read: an overview, and each scene's own tables.
+    write(
+        &args.out.join("overview.md"),
+        format!(
+            "# Overview\n\n{} runs per scene and method (seeds {}..{}), perception {}, navigation {}.\n\n{}",
+            p.runs,
+            p.first_seed,
+            p.first_seed + p.runs as u64 - 1,
+            p.perception.as_str(),
+            p.navigation.as_str(),
+            report::overview_markdown(&summaries, &scene_names, &method_names)
+        ),
+    )?;
+    let scene_dir = args.out.join("scenes");
+    std::fs::create_dir_all(&scene_dir)
+        .with_context(|| format!("creating {}", scene_dir.display()))?;
+    for s in &scene_names {
+        write(
+            &scene_dir.join(format!("{}.md", slug(s))),
+            format!(
+                "# {s}\n\n{} runs per method.\n\n{}",
+                p.runs,
+                report::markdown(&summaries, std::slice::from_ref(s), &method_names)
+            ),
+        )?;
+    }
     write(
         &args.out.join("table.csv"),
         report::csv(&summaries, &scene_names, &method_names),

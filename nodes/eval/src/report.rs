@@ -268,6 +268,69 @@ pub fn markdown(sums: &[Summary], scenes: &[String], methods: &[String]) -> Stri
     out
 }
 
+/// `overview.md`: one row per scene, a column per method (complete of runs, collided runs,
+/// runs that froze), then each method's totals over the scenes; the per-scene detail is in
+/// `scenes/<scene>.md`.
+pub fn overview_markdown(sums: &[Summary], scenes: &[String], methods: &[String]) -> String {
+    let mut out = String::from(
+        "## Every scene: complete / runs (collided runs, runs that froze)\n\n| Scene |",
+    );
+    for m in methods {
+        let _ = write!(out, " {m} |");
+    }
+    out.push_str("\n|---|");
+    for _ in methods {
+        out.push_str("---|");
+    }
+    out.push('\n');
+    for s in scenes {
+        let _ = write!(out, "| {s} |");
+        for m in methods {
+            match find(sums, s, m) {
+                Some(x) => {
+                    let _ = write!(
+                        out,
+                        " {}/{} ({}, {}) |",
+                        x.complete.count, x.runs, x.collided.count, x.social.froze.count
+                    );
+                }
+                None => out.push_str(" - |"),
+            }
+        }
+        out.push('\n');
+    }
+    out.push_str(
+        "\n## Totals over the scenes\n\n| Method | Runs | Complete | Collided runs | TCC | Froze | Mean stopped (s) |\n|---|---:|---:|---:|---:|---:|---:|\n",
+    );
+    for m in methods {
+        let rows: Vec<&Summary> = scenes.iter().filter_map(|s| find(sums, s, m)).collect();
+        let runs: u64 = rows.iter().map(|x| x.runs).sum();
+        let stopped: f64 = rows
+            .iter()
+            .filter(|x| x.social.stopped_time_s.n > 0)
+            .map(|x| x.social.stopped_time_s.mean * x.social.stopped_time_s.n as f64)
+            .sum();
+        let stopped_n: u64 = rows.iter().map(|x| x.social.stopped_time_s.n).sum();
+        let _ = writeln!(
+            out,
+            "| {m} | {runs} | {} | {} | {} | {} | {} |",
+            rows.iter().map(|x| x.complete.count).sum::<u64>(),
+            rows.iter().map(|x| x.collided.count).sum::<u64>(),
+            rows.iter().map(|x| x.tcc).sum::<u64>(),
+            rows.iter().map(|x| x.social.froze.count).sum::<u64>(),
+            cell(
+                if stopped_n > 0 {
+                    stopped / stopped_n as f64
+                } else {
+                    f64::NAN
+                },
+                1
+            ),
+        );
+    }
+    out
+}
+
 /// `contacts.csv`: one row per contact of every run, in run order. `with` is `person` (`id` the
 /// person's) or `wall` / `obstacle` (`id` its index in the scene). Person columns are empty for
 /// static contacts; `people_limited` says whether the tracker was limiting the speed for a

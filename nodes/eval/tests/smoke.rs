@@ -47,6 +47,18 @@ fn smoke_run_writes_the_results_directory() {
     );
     let csv = std::fs::read_to_string(out.join("table.csv")).expect("table.csv");
     assert_eq!(csv.lines().count(), 5, "{csv}");
+    // Six seconds complete nothing: each scene's row says 0 of 2 for both methods.
+    let overview = std::fs::read_to_string(out.join("overview.md")).expect("overview.md");
+    assert!(
+        overview.contains("| test2_crowd | 0/2 (") && overview.contains("| test3_indoor | 0/2 ("),
+        "{overview}"
+    );
+    assert!(overview.contains("| DWA | 4 | 0 |"), "{overview}");
+    let scene = std::fs::read_to_string(out.join("scenes/test3_indoor.md")).expect("scene table");
+    assert!(
+        scene.contains("test3_indoor: Complete") && !scene.contains("test2_crowd"),
+        "{scene}"
+    );
     let contacts = std::fs::read_to_string(out.join("contacts.csv")).expect("contacts.csv");
     let logged: usize = o.records.iter().map(|r| r.contacts.len()).sum();
     assert_eq!(contacts.lines().count(), 1 + logged, "{contacts}");
