@@ -53,6 +53,8 @@ headless_sim:
         range_max_m: 25.0
         range_noise_std_m: 0.01
         rate_hz: 10.0
+        dropout_probability: 0.0
+        mixed_pixel_probability: 0.0
       lidar_rear:
         frame_id: laser_rear
         mount_x_m: -0.15
@@ -64,6 +66,8 @@ headless_sim:
         range_max_m: 25.0
         range_noise_std_m: 0.01
         rate_hz: 10.0
+        dropout_probability: 0.0
+        mixed_pixel_probability: 0.0
       crowd:
         relaxation_time_s: 0.5
         desired_speed_mean_mps: 1.34

@@ -12,6 +12,7 @@
 
 use crate::crowd::Pedestrian;
 use crate::world::{StaticId, World};
+use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
 use serde::{Deserialize, Serialize};
@@ -43,7 +44,17 @@ pub struct LidarParams {
     pub range_noise_std_m: f64,
     /// Scan rate, Hz (must divide the physics rate).
     pub rate_hz: f64,
+    /// Probability that a beam which hit something returns nothing (dark or shiny surfaces,
+    /// sunlight): it reads +inf. 0: none.
+    pub dropout_probability: f64,
+    /// Probability that a beam at a depth edge (a jump of more than `MIXED_PIXEL_JUMP_M` to a
+    /// neighbour) reads a range between the near and the far surface, as a beam that straddles
+    /// the edge does: the ghost points behind a leg or a door frame. 0: none.
+    pub mixed_pixel_probability: f64,
 }
+
+/// A depth jump between neighbouring beams larger than this is an edge for mixed pixels, m.
+pub const MIXED_PIXEL_JUMP_M: f64 = 0.3;
 
 impl LidarParams {
     /// Front-left corner of the default footprint, looking 45 deg left of forward.
@@ -102,6 +113,13 @@ impl LidarParams {
             200.0,
         )?;
         check_range("range_noise_std_m", self.range_noise_std_m, 0.0, 1.0)?;
+        check_range("dropout_probability", self.dropout_probability, 0.0, 1.0)?;
+        check_range(
+            "mixed_pixel_probability",
+            self.mixed_pixel_probability,
+            0.0,
+            1.0,
+        )?;
         check_positive("rate_hz", self.rate_hz)
     }
 }
@@ -119,6 +137,8 @@ impl Default for LidarParams {
             range_max_m: 25.0,
             range_noise_std_m: 0.01,
             rate_hz: 10.0,
+            dropout_probability: 0.0,
+            mixed_pixel_probability: 0.0,
         }
     }
 }
@@ -288,7 +308,7 @@ impl Lidar {
         let mut labels = Vec::new();
         self.trace(world, people, &sensor, &mut ranges, &mut labels);
         let p = &self.params;
-        let out: Vec<f32> = ranges
+        let mut out: Vec<f32> = ranges
             .iter()
             .zip(labels.iter_mut())
             .map(|(&t, label)| {
@@ -312,6 +332,18 @@ impl Lidar {
                 }
             })
             .collect();
+        // Draws only when asked for, so the default scans keep their noise stream.
+        if p.mixed_pixel_probability > 0.0 {
+            mix_edge_pixels(&mut out, p.mixed_pixel_probability, p.range_max_m, rng);
+        }
+        if p.dropout_probability > 0.0 {
+            for (r, label) in out.iter_mut().zip(labels.iter_mut()) {
+                if r.is_finite() && rng.random::<f64>() < p.dropout_probability {
+                    *r = f32::INFINITY;
+                    *label = BeamLabel::NoReturn;
+                }
+            }
+        }
         LabelledScan {
             scan: Scan {
                 stamp,
@@ -326,6 +358,41 @@ impl Lidar {
                 intensities: Vec::new(),
             },
             labels,
+        }
+    }
+}
+
+/// Mixed pixels: each beam on the near side of a depth edge reads, with probability `p`, a range
+/// drawn uniformly between the two surfaces (judged on the ranges before any is changed). Its
+/// label stays the near object's: the beam's edge is on it.
+fn mix_edge_pixels(ranges: &mut [f32], p: f64, range_max_m: f64, rng: &mut ChaCha8Rng) {
+    let before = ranges.to_vec();
+    for i in 0..before.len() {
+        let r = before[i];
+        if !r.is_finite() {
+            continue;
+        }
+        // The far side: a neighbour much farther, or nothing behind (the range limit).
+        let far = [i.checked_sub(1), (i + 1 < before.len()).then_some(i + 1)]
+            .into_iter()
+            .flatten()
+            .map(|j| {
+                let q = before[j];
+                if q == f32::INFINITY {
+                    range_max_m
+                } else {
+                    f64::from(q)
+                }
+            })
+            .filter(|q| q - f64::from(r) > MIXED_PIXEL_JUMP_M)
+            .fold(None, |acc: Option<f64>, q| {
+                Some(acc.map_or(q, |a| a.min(q)))
+            });
+        if let Some(far) = far
+            && rng.random::<f64>() < p
+        {
+            let u: f64 = rng.random();
+            ranges[i] = (f64::from(r) + u * (far - f64::from(r))) as f32;
         }
     }
 }
@@ -420,6 +487,86 @@ robot:
             mean.abs() < 0.004 && (sd - 0.01).abs() < 0.003,
             "{mean} {sd}"
         );
+    }
+
+    /// A leg 2 m ahead (bearing 0) in front of a wall 5 m ahead, scanned with `params`.
+    fn leg_before_wall(params: LidarParams, seed: u64) -> LabelledScan {
+        let w = box_world();
+        let text = "name: p\nbounds: [-10, -10, 10, 10]\npedestrians:\n  - route: [[2, 2], [2, 4]]\nrobot:\n  starts: [[0, 0, 0]]\n  goals: [[3, 0]]\n";
+        let wp = World::from_yaml(text, Path::new("p.yaml")).expect("scene");
+        let mut crowd = CrowdState::spawn(&CrowdParams::default(), &wp, 0, &[]);
+        crowd.people[0].legs_m = [DVec2::new(2.0, 0.0), DVec2::new(-3.0, 0.5)];
+        crowd.people[0].leg_radius_m = [0.08, 0.08];
+        let l = Lidar::new(params);
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        l.scan(&w, &crowd.people, &Pose2::IDENTITY, &mut rng, Time::ZERO)
+    }
+
+    #[test]
+    fn mixed_pixels_put_ghost_returns_between_a_leg_and_the_wall_behind() {
+        let exact = LidarParams {
+            range_noise_std_m: 0.0,
+            ..LidarParams::default()
+        };
+        let clean = leg_before_wall(exact.clone(), 1);
+        let mixed = leg_before_wall(
+            LidarParams {
+                mixed_pixel_probability: 1.0,
+                ..exact.clone()
+            },
+            1,
+        );
+        let changed: Vec<usize> = (0..clean.scan.ranges_m.len())
+            .filter(|&i| clean.scan.ranges_m[i] != mixed.scan.ranges_m[i])
+            .collect();
+        // The two edge beams of the leg (ghosts towards the wall behind it) and the last beam at
+        // each end of the wall (ghosts towards the range limit), nothing else.
+        let on_leg: Vec<usize> = changed
+            .iter()
+            .copied()
+            .filter(|&i| matches!(clean.labels[i], BeamLabel::Leg { .. }))
+            .collect();
+        assert_eq!((on_leg.len(), changed.len()), (2, 4), "{changed:?}");
+        for &i in &on_leg {
+            let (near, r) = (clean.scan.ranges_m[i], mixed.scan.ranges_m[i]);
+            assert!(r >= near && r <= 5.0 + 1e-4, "beam {i}: {near} -> {r}");
+            assert_eq!(mixed.labels[i], clean.labels[i]);
+        }
+        // Off by default: the same draws as without the knob.
+        let default = leg_before_wall(LidarParams::default(), 3);
+        let zero = leg_before_wall(
+            LidarParams {
+                mixed_pixel_probability: 0.0,
+                dropout_probability: 0.0,
+                ..LidarParams::default()
+            },
+            3,
+        );
+        assert_eq!(default, zero);
+    }
+
+    #[test]
+    fn dropouts_lose_returns_at_their_rate() {
+        let params = LidarParams {
+            dropout_probability: 0.3,
+            ..LidarParams::default()
+        };
+        let clean = leg_before_wall(LidarParams::default(), 2);
+        let (mut seen, mut lost) = (0usize, 0usize);
+        for seed in 0..20 {
+            let s = leg_before_wall(params.clone(), seed);
+            for (i, r) in s.scan.ranges_m.iter().enumerate() {
+                if clean.scan.ranges_m[i].is_finite() {
+                    seen += 1;
+                    if r.is_infinite() {
+                        lost += 1;
+                        assert_eq!(s.labels[i], BeamLabel::NoReturn);
+                    }
+                }
+            }
+        }
+        let rate = lost as f64 / seen as f64;
+        assert!((rate - 0.3).abs() < 0.03, "{rate} of {seen}");
     }
 
     #[test]
