@@ -114,6 +114,8 @@ headless_sim:
         scared_strength_factor: 3.0
         scared_range_factor: 3.0
         slow_speed_factor: 0.5
+        group_spread_m: 0.8
+        group_attraction_mps2: 2.0
       episode:
         time_limit_s: 60.0
         goal_tolerance_m: 0.5

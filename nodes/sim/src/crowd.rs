@@ -117,6 +117,10 @@ pub struct CrowdParams {
     pub scared_range_factor: f64,
     /// A slow walker's desired speed is this fraction of what it would have been.
     pub slow_speed_factor: f64,
+    /// Members of a walking group farther than this from the others' centre are drawn back, m.
+    pub group_spread_m: f64,
+    /// ... with this acceleration per metre beyond the spread (up to 2 m), m/s^2 per m.
+    pub group_attraction_mps2: f64,
 }
 
 impl Default for CrowdParams {
@@ -160,6 +164,8 @@ impl Default for CrowdParams {
             scared_strength_factor: 3.0,
             scared_range_factor: 3.0,
             slow_speed_factor: 0.5,
+            group_spread_m: 0.8,
+            group_attraction_mps2: 2.0,
         }
     }
 }
@@ -271,7 +277,14 @@ impl CrowdParams {
             100.0,
         )?;
         check_range("scared_range_factor", self.scared_range_factor, 1.0, 100.0)?;
-        check_range("slow_speed_factor", self.slow_speed_factor, 0.1, 1.0)
+        check_range("slow_speed_factor", self.slow_speed_factor, 0.1, 1.0)?;
+        check_range("group_spread_m", self.group_spread_m, 0.1, 10.0)?;
+        check_range(
+            "group_attraction_mps2",
+            self.group_attraction_mps2,
+            0.0,
+            100.0,
+        )
     }
 }
 
@@ -305,6 +318,8 @@ pub struct Pedestrian {
     pub robot_reaction: f64,
     /// A curious person's progress (always idle for others).
     pub curiosity: Curiosity,
+    /// The route index of the group they walk with, if any.
+    pub group: Option<usize>,
 }
 
 impl Pedestrian {
@@ -405,7 +420,7 @@ impl CrowdState {
             };
             let dir = (pts[target] - p).normalize_or_zero();
             let mut ped = Pedestrian {
-                id: i as u64,
+                id: people.len() as u64,
                 position_m: p,
                 velocity_mps: dir * v0,
                 radius_m: radius,
@@ -422,9 +437,38 @@ impl CrowdState {
                 behaviour: Behaviour::Regular,
                 robot_reaction: 1.0,
                 curiosity: Curiosity::Idle,
+                group: None,
             };
             place_legs(params, &mut ped);
+            let members = route.group_size;
+            if members > 1 {
+                ped.group = Some(i);
+            }
+            let leader = ped.clone();
             people.push(ped);
+            // The rest of a group beside and behind the first, at its speed (draws only for
+            // groups, so scenes without them keep their crowds).
+            for m in 1..members {
+                let side = leader.facing.perp() * if m % 2 == 1 { 0.6 } else { -0.6 };
+                let back = -leader.facing * (0.7 * (m / 2) as f64);
+                let mut at = leader.position_m + back + side;
+                if world.crosses_static(leader.position_m, at) {
+                    at = leader.position_m + back - side;
+                }
+                let mut member = Pedestrian {
+                    id: people.len() as u64,
+                    position_m: at,
+                    radius_m: params.body_radius_mean_m
+                        + spread * (2.0 * rng.random::<f64>() - 1.0),
+                    gait_phase_rad: rng.random::<f64>() * std::f64::consts::TAU,
+                    leg_radius_m: [0, 1].map(|_| {
+                        params.leg_radius_mean_m + lspread * (2.0 * rng.random::<f64>() - 1.0)
+                    }),
+                    ..leader.clone()
+                };
+                place_legs(params, &mut member);
+                people.push(member);
+            }
         }
         // Their own stream: the draws above (and so a crowd of regular people) stay as they were.
         let mut behaviour_rng = ChaCha8Rng::seed_from_u64(seed ^ BEHAVIOUR_STREAM);
@@ -539,6 +583,15 @@ pub fn update(
             }
         }
     }
+    // Walking groups: the sum of their members' positions and their number, by route.
+    let mut groups: std::collections::BTreeMap<usize, (DVec2, usize)> = Default::default();
+    for p in &state.people {
+        if let Some(g) = p.group {
+            let e = groups.entry(g).or_insert((DVec2::ZERO, 0));
+            e.0 += p.position_m;
+            e.1 += 1;
+        }
+    }
     for a in 0..n {
         let pa = &state.people[a];
         let route = &world.routes[pa.route];
@@ -569,6 +622,16 @@ pub fn update(
             pa.desired_speed_mps
         };
         let mut f = (e * v0 - pa.velocity_mps) / params.relaxation_time_s;
+        if let Some(&(sum, count)) = pa.group.and_then(|g| groups.get(&g))
+            && count > 1
+        {
+            let others = (sum - pa.position_m) / (count - 1) as f64;
+            let to = others - pa.position_m;
+            let d = to.length();
+            if d > params.group_spread_m {
+                f += to / d * params.group_attraction_mps2 * (d - params.group_spread_m).min(2.0);
+            }
+        }
         let walk_dir = if v0 > 0.0 { e } else { DVec2::ZERO };
         for b in 0..n {
             if a == b {
@@ -1284,6 +1347,59 @@ robot:
         );
         assert!(q.velocity_mps.length() < 0.05, "{}", q.velocity_mps);
         assert_eq!(q.route_ends_reached, 0);
+    }
+
+    #[test]
+    fn a_group_walks_together_at_one_speed() {
+        let w = corridor(
+            "  - route: [[-9, 0], [9, 0]]\n    group: 3\n  - route: [[9, 0.8], [-9, 0.8]]",
+        );
+        let p = CrowdParams {
+            fluctuation_mps2: 0.0,
+            ..quiet()
+        };
+        let mut s = CrowdState::spawn(&p, &w, 5, &[]);
+        assert_eq!(s.people.len(), 4);
+        let ids: Vec<u64> = s.people.iter().map(|q| q.id).collect();
+        assert_eq!(ids, [0, 1, 2, 3]);
+        let group: Vec<usize> = (0..4).filter(|&k| s.people[k].group == Some(0)).collect();
+        assert_eq!(group, [0, 1, 2]);
+        assert_eq!(s.people[3].group, None);
+        let speed = s.people[0].desired_speed_mps;
+        assert!(
+            group
+                .iter()
+                .all(|&k| s.people[k].desired_speed_mps == speed)
+        );
+        // One of them held up 3 m behind: they catch up (at most 1.3 times their speed).
+        let facing = s.people[2].facing;
+        s.people[2].position_m -= facing * 3.0;
+        let gap = |s: &CrowdState| {
+            let others = (s.people[0].position_m + s.people[1].position_m) / 2.0;
+            (s.people[2].position_m - others).length()
+        };
+        assert!(gap(&s) > 3.0);
+        let mut widest: f64 = 0.0;
+        let c_start = group.iter().map(|&k| s.people[k].position_m).sum::<DVec2>() / 3.0;
+        for _ in 0..(8.0 / 0.02) as usize {
+            update(&p, &w, &mut s, None, 0.02);
+            let c = group.iter().map(|&k| s.people[k].position_m).sum::<DVec2>() / 3.0;
+            for &k in &group {
+                widest = widest.max((s.people[k].position_m - c).length());
+            }
+        }
+        // Eight seconds on, past the oncoming person, together again.
+        assert!(gap(&s) < 1.5, "{}", gap(&s));
+        assert!(widest < 3.0, "{widest}");
+        // ... and it walked: the group's centre is metres from where it started.
+        let c_end = group.iter().map(|&k| s.people[k].position_m).sum::<DVec2>() / 3.0;
+        assert!((c_end - c_start).length() > 5.0, "{c_start} -> {c_end}");
+        let bad = World::from_yaml(
+            "name: x\nbounds: [-5, -5, 5, 5]\npedestrians:\n  - route: [[0, 0], [1, 0]]\n    group: 9\nrobot:\n  starts: [[-4, 0, 0]]\n  goals: [[4, 0]]\n",
+            Path::new("x.yaml"),
+        )
+        .expect_err("a group of 9");
+        assert!(bad.to_string().contains("pedestrians[0].group"), "{bad}");
     }
 
     #[test]

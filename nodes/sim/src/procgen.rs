@@ -206,6 +206,7 @@ fn ped(route: &[DVec2]) -> PedestrianSpec {
         mode: Default::default(),
         speed_mps: None,
         behaviour: None,
+        group: None,
     }
 }
 

@@ -86,6 +86,10 @@ pub struct PedestrianSpec {
     /// How this person treats the robot; drawn from the crowd's `behaviours` mix when absent.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub behaviour: Option<Behaviour>,
+    /// People walking this route together (friends, a family): 2-4 keep together, at one
+    /// speed; absent or 1: one person.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub group: Option<u32>,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -150,6 +154,8 @@ pub struct Route {
     pub mode: RouteMode,
     pub speed_mps: Option<f64>,
     pub behaviour: Option<Behaviour>,
+    /// People on the route, walking together (at least 1).
+    pub group_size: usize,
 }
 
 /// A loaded, validated scene.
@@ -391,6 +397,14 @@ impl World {
                     "needs at least 1 point (one: a person standing there)".into(),
                 ));
             }
+            if let Some(g) = ped.group
+                && !(1..=6).contains(&g)
+            {
+                return Err(bad(
+                    format!("pedestrians[{i}].group"),
+                    format!("{g} people: allowed 1 to 6"),
+                ));
+            }
             if let Some(s) = ped.speed_mps
                 && !(s.is_finite() && s > 0.1 && s < 3.0)
             {
@@ -437,6 +451,7 @@ impl World {
                 mode: ped.mode,
                 speed_mps: ped.speed_mps,
                 behaviour: ped.behaviour,
+                group_size: ped.group.unwrap_or(1) as usize,
             });
         }
 

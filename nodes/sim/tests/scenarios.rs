@@ -35,7 +35,8 @@ fn every_scenario_loads_and_runs_with_its_people_clear_of_the_robot() {
             Sim::new(params, world.clone()).unwrap_or_else(|e| panic!("{}: {e}", f.display()));
         for seed in 1..=3 {
             let mut st = sim.reset(seed);
-            assert_eq!(st.crowd.people.len(), world.routes.len(), "{}", f.display());
+            let expected: usize = world.routes.iter().map(|r| r.group_size).sum();
+            assert_eq!(st.crowd.people.len(), expected, "{}", f.display());
             let start = st.robot.pose;
             assert!(
                 world.footprint_contact(&fp, &start).is_none(),

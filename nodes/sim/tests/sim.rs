@@ -590,6 +590,7 @@ mod arbitrary_scenes {
                         [m as usize],
                     speed_mps: None,
                     behaviour: None,
+                    group: None,
                 }
             }),
             0..6,
@@ -642,6 +643,7 @@ mod arbitrary_scenes {
                         [m as usize],
                     speed_mps,
                     behaviour: None,
+                    group: None,
                 }),
             0..5,
         );

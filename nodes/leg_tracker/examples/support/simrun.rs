@@ -71,6 +71,7 @@ pub fn junction_scene() -> SceneFile {
             mode: RouteMode::BackAndForth,
             speed_mps: None,
             behaviour: None,
+            group: None,
         });
     }
     SceneFile {
@@ -109,6 +110,7 @@ pub fn open31_scene() -> SceneFile {
             mode: RouteMode::BackAndForth,
             speed_mps: None,
             behaviour: None,
+            group: None,
         });
     }
     SceneFile {
@@ -215,6 +217,7 @@ pub fn random_scene(rng: &mut ChaCha8Rng) -> SceneFile {
             mode: RouteMode::BackAndForth,
             speed_mps: None,
             behaviour: None,
+            group: None,
         });
     }
     SceneFile {
