@@ -36,7 +36,7 @@ fn main() -> anyhow::Result<()> {
         println!(
             "{}: {} people -> {}",
             world.name,
-            world.routes.len(),
+            state.crowd.people.len(),
             png.display()
         );
     }
