@@ -357,6 +357,18 @@ pub struct CrowdState {
     last_robot_position: Option<DVec2>,
 }
 
+/// A body radius, uniform in mean +- spread.
+fn draw_body_radius(params: &CrowdParams, rng: &mut ChaCha8Rng) -> f64 {
+    params.body_radius_mean_m + params.body_radius_spread_m * (2.0 * rng.random::<f64>() - 1.0)
+}
+
+/// Both legs' radii, each uniform in mean +- spread.
+fn draw_leg_radii(params: &CrowdParams, rng: &mut ChaCha8Rng) -> [f64; 2] {
+    [0, 1].map(|_| {
+        params.leg_radius_mean_m + params.leg_radius_spread_m * (2.0 * rng.random::<f64>() - 1.0)
+    })
+}
+
 /// Seeds the behaviour draws apart from the crowd's other draws (b"behaviou").
 const BEHAVIOUR_STREAM: u64 = 0x6265_6861_7669_6f75;
 
@@ -371,16 +383,13 @@ impl CrowdState {
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         let mut people: Vec<Pedestrian> = Vec::with_capacity(world.routes.len());
         for (i, route) in world.routes.iter().enumerate() {
-            let spread = params.body_radius_spread_m;
-            let radius = params.body_radius_mean_m + spread * (2.0 * rng.random::<f64>() - 1.0);
+            let radius = draw_body_radius(params, &mut rng);
             let n: f64 = StandardNormal.sample(&mut rng);
             let v0 = route.speed_mps.unwrap_or_else(|| {
                 (params.desired_speed_mean_mps + params.desired_speed_std_mps * n)
                     .clamp(params.desired_speed_min_mps, params.desired_speed_max_mps)
             });
-            let lspread = params.leg_radius_spread_m;
-            let legs = [0, 1]
-                .map(|_| params.leg_radius_mean_m + lspread * (2.0 * rng.random::<f64>() - 1.0));
+            let legs = draw_leg_radii(params, &mut rng);
             let pts = &route.points;
             let forward = route.mode != RouteMode::BackAndForth || rng.random::<bool>();
             let lens: Vec<f64> = pts.windows(2).map(|w| (w[1] - w[0]).length()).collect();
@@ -458,12 +467,9 @@ impl CrowdState {
                 let mut member = Pedestrian {
                     id: people.len() as u64,
                     position_m: at,
-                    radius_m: params.body_radius_mean_m
-                        + spread * (2.0 * rng.random::<f64>() - 1.0),
+                    radius_m: draw_body_radius(params, &mut rng),
                     gait_phase_rad: rng.random::<f64>() * std::f64::consts::TAU,
-                    leg_radius_m: [0, 1].map(|_| {
-                        params.leg_radius_mean_m + lspread * (2.0 * rng.random::<f64>() - 1.0)
-                    }),
+                    leg_radius_m: draw_leg_radii(params, &mut rng),
                     ..leader.clone()
                 };
                 place_legs(params, &mut member);
@@ -575,14 +581,7 @@ pub fn update(
         _ => DVec2::ZERO,
     };
     state.last_robot_position = robot.map(|rb| rb.pose.position());
-    if let Some((rb, frame)) = robot_frame {
-        for p in &mut state.people {
-            if p.behaviour == Behaviour::Curious {
-                let gap = rb.footprint.signed_distance(frame.localise(p.position_m)) - p.radius_m;
-                p.curiosity = next_curiosity(params, p.curiosity, gap, dt_s);
-            }
-        }
-    }
+    let mut curiosities = Vec::with_capacity(n);
     // Walking groups: the sum of their members' positions and their number, by route.
     let mut groups: std::collections::BTreeMap<usize, (DVec2, usize)> = Default::default();
     for p in &state.people {
@@ -595,27 +594,44 @@ pub fn update(
     for a in 0..n {
         let pa = &state.people[a];
         let route = &world.routes[pa.route];
+        // The robot as this person sees it: their place in its frame and the gap between its
+        // footprint and their body.
+        let near_robot = robot_frame.map(|(rb, frame)| {
+            let local = frame.localise(pa.position_m);
+            (
+                rb,
+                frame,
+                local,
+                rb.footprint.signed_distance(local) - pa.radius_m,
+            )
+        });
+        let curiosity = match near_robot {
+            Some((_, _, _, gap)) if pa.behaviour == Behaviour::Curious => {
+                next_curiosity(params, pa.curiosity, gap, dt_s)
+            }
+            _ => pa.curiosity,
+        };
+        curiosities.push(curiosity);
         // Desired direction and speed (zero while pausing at a route end; a curious person
         // walks to the robot, then stands).
-        let to_goal = match (pa.curiosity, robot) {
+        let to_goal = match (curiosity, robot) {
             (Curiosity::Approaching | Curiosity::Lingering { .. }, Some(rb)) => {
                 rb.pose.position() - pa.position_m
             }
             _ => route.points[pa.target] - pa.position_m,
         };
         let e = to_goal.normalize_or_zero();
-        let v0 = if pa.pause_left_s > 0.0 || matches!(pa.curiosity, Curiosity::Lingering { .. }) {
+        let v0 = if pa.pause_left_s > 0.0 || matches!(curiosity, Curiosity::Lingering { .. }) {
             0.0
-        } else if route.points.len() == 1 && pa.curiosity != Curiosity::Approaching {
+        } else if route.points.len() == 1 && curiosity != Curiosity::Approaching {
             // Standing: back to their spot at a stroll when pushed off it.
             if to_goal.length() > STANDING_SLACK_M {
                 0.5 * pa.desired_speed_mps
             } else {
                 0.0
             }
-        } else if let (Curiosity::Approaching, Some((rb, frame))) = (pa.curiosity, robot_frame) {
+        } else if let (Curiosity::Approaching, Some((_, _, _, gap))) = (curiosity, near_robot) {
             // Slowing down over the last metre and a half, so as to stand where they meant to.
-            let gap = rb.footprint.signed_distance(frame.localise(pa.position_m)) - pa.radius_m;
             pa.desired_speed_mps
                 * ((gap - params.curious_stop_distance_m) / CURIOUS_BRAKING_M).clamp(0.0, 1.0)
         } else {
@@ -670,9 +686,7 @@ pub fn update(
                 * (-dl / params.wall_range_m).exp();
             f += d / dl * mag;
         }
-        if let Some((rb, frame)) = robot_frame {
-            let local = frame.localise(pa.position_m);
-            let sd = rb.footprint.signed_distance(local) - pa.radius_m;
+        if let Some((rb, frame, local, sd)) = near_robot {
             let (strength, range, evasion, sees) = match pa.behaviour {
                 Behaviour::Scared => (
                     params.robot_strength_mps2 * params.scared_strength_factor,
@@ -696,7 +710,7 @@ pub fn update(
             // Someone who has come to look is not pushed away, unless almost touching.
             let sees = sees
                 && (!matches!(
-                    pa.curiosity,
+                    curiosity,
                     Curiosity::Approaching | Curiosity::Lingering { .. }
                 ) || sd < 0.5 * params.curious_stop_distance_m);
             let reach = if pa.behaviour == Behaviour::Scared {
@@ -742,6 +756,7 @@ pub fn update(
 
     for (a, f) in accel.iter().enumerate() {
         let p = &mut state.people[a];
+        p.curiosity = curiosities[a];
         let vmax = params.max_speed_factor * p.desired_speed_mps;
         let mut v = p.velocity_mps + *f * dt_s;
         if v.length() > vmax {
