@@ -987,6 +987,15 @@ robot:
         World::from_yaml(&text, Path::new("corridor.yaml")).expect("scene")
     }
 
+    /// The default robot's footprint, as the crowd tests place it.
+    fn robot_footprint() -> Footprint {
+        Footprint {
+            front_m: 0.85,
+            rear_m: 0.2,
+            width_m: 0.7,
+        }
+    }
+
     fn quiet() -> CrowdParams {
         CrowdParams {
             pause_max_s: 0.0,
@@ -1084,11 +1093,7 @@ robot:
     #[test]
     fn people_give_way_sooner_to_an_approaching_robot() {
         let w = corridor("  - route: [[5, 0.2], [5, 1.0]]");
-        let fp = Footprint {
-            front_m: 0.85,
-            rear_m: 0.2,
-            width_m: 0.7,
-        };
+        let fp = robot_footprint();
         let moved = |step_s: f64| {
             let p = CrowdParams {
                 robot_step_s: step_s,
@@ -1179,11 +1184,7 @@ robot:
     fn robot_pushes_people_aside() {
         let w = corridor("  - route: [[5, 0], [-9, 0]]\n    speed_mps: 1.0");
         let p = quiet();
-        let fp = Footprint {
-            front_m: 0.85,
-            rear_m: 0.2,
-            width_m: 0.7,
-        };
+        let fp = robot_footprint();
         let mut s = CrowdState::spawn(&p, &w, 2, &[]);
         s.people[0].position_m = DVec2::new(3.0, 0.1);
         s.people[0].target = 1;
@@ -1217,11 +1218,7 @@ robot:
         let w = corridor(&format!(
             "  - route: [[5, 0.1], [-9, 0.1]]\n    speed_mps: 1.0\n    behaviour: {behaviour}"
         ));
-        let fp = Footprint {
-            front_m: 0.85,
-            rear_m: 0.2,
-            width_m: 0.7,
-        };
+        let fp = robot_footprint();
         let mut s = CrowdState::spawn(&params, &w, 2, &[]);
         s.people[0].position_m = DVec2::new(5.0, 0.1);
         s.people[0].target = 1;

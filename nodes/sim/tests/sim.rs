@@ -161,15 +161,26 @@ robot:
   goals: [[17.5, 0]]
 "#;
 
+/// The lane without its person.
+fn empty_lane() -> String {
+    LANE.replace("  - route: [[8, 0], [8, 1.5]]\n", "")
+        .replace("pedestrians:\n", "")
+}
+
+/// The lane's person standing on the centre line at `x_m`, for the rest of the run.
+fn stand_still(st: &mut SimState, x_m: f64) {
+    let p = &mut st.crowd.people[0];
+    p.position_m = DVec2::new(x_m, 0.0);
+    p.velocity_mps = DVec2::ZERO;
+    p.target = 0;
+    p.forward = false;
+    p.pause_left_s = 1e6;
+}
+
 #[test]
 fn driving_to_the_goal_completes_with_time_and_distance() {
     let params = SimParams::default();
-    let s = sim(
-        &LANE
-            .replace("  - route: [[8, 0], [8, 1.5]]\n", "")
-            .replace("pedestrians:\n", ""),
-        params,
-    );
+    let s = sim(&empty_lane(), params);
     let mut st = s.reset(0);
     let mut events = Vec::new();
     for _ in 0..400 {
@@ -204,12 +215,7 @@ fn driving_to_the_goal_completes_with_time_and_distance() {
 
 #[test]
 fn a_straight_drive_is_efficient_smooth_and_never_stops() {
-    let s = sim(
-        &LANE
-            .replace("  - route: [[8, 0], [8, 1.5]]\n", "")
-            .replace("pedestrians:\n", ""),
-        SimParams::default(),
-    );
+    let s = sim(&empty_lane(), SimParams::default());
     let mut st = s.reset(0);
     let drive = Command {
         speed_mps: 1.0,
@@ -247,13 +253,8 @@ fn standing_before_a_person_is_a_freeze_and_their_approach_a_time_to_collision()
     params.crowd.fluctuation_mps2 = 0.0;
     let s = sim(LANE, params.clone());
     let mut st = s.reset(0);
-    let p = &mut st.crowd.people[0];
     // 1.5 m ahead of the nose, standing.
-    p.position_m = DVec2::new(2.5, 0.0);
-    p.velocity_mps = DVec2::ZERO;
-    p.target = 0;
-    p.forward = false;
-    p.pause_left_s = 1e6;
+    stand_still(&mut st, 2.5);
     for _ in 0..70 {
         s.step(&mut st, Command::STOP, 0.1).expect("step");
     }
@@ -268,9 +269,7 @@ fn standing_before_a_person_is_a_freeze_and_their_approach_a_time_to_collision()
     params.episode.freeze_radius_m = 0.5;
     let s = sim(LANE, params);
     let mut st = s.reset(0);
-    st.crowd.people[0].position_m = DVec2::new(2.5, 0.0);
-    st.crowd.people[0].pause_left_s = 1e6;
-    st.crowd.people[0].velocity_mps = DVec2::ZERO;
+    stand_still(&mut st, 2.5);
     for _ in 0..70 {
         s.step(&mut st, Command::STOP, 0.1).expect("step");
     }
@@ -328,12 +327,7 @@ fn driving_into_a_standing_person_counts_active_collisions() {
     params.crowd.fluctuation_mps2 = 0.0;
     let s = sim(LANE, params);
     let mut st = s.reset(0);
-    let p = &mut st.crowd.people[0];
-    p.position_m = DVec2::new(8.0, 0.0);
-    p.velocity_mps = DVec2::ZERO;
-    p.target = 0;
-    p.forward = false;
-    p.pause_left_s = 1e6;
+    stand_still(&mut st, 8.0);
     let mut starts = Vec::new();
     for _ in 0..150 {
         let out = s
