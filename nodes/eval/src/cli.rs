@@ -69,14 +69,11 @@ fn value<'a>(it: &mut impl Iterator<Item = &'a String>, flag: &str) -> anyhow::R
 
 /// The scene files of a suite folder (`*.yaml`, by file name), for `--suite DIR`.
 pub fn suite_scenes(dir: &Path) -> anyhow::Result<Vec<String>> {
-    let entries = std::fs::read_dir(dir)
-        .with_context(|| format!("--suite {}: not a folder", dir.display()))?;
-    let mut files: Vec<String> = entries
-        .filter_map(|e| e.ok().map(|e| e.path()))
-        .filter(|p| p.is_file() && p.extension().is_some_and(|x| x == "yaml" || x == "yml"))
+    let files: Vec<String> = swan_sim::scenes::scene_files(dir)
+        .with_context(|| format!("--suite {}: not a folder", dir.display()))?
+        .iter()
         .map(|p| p.display().to_string())
         .collect();
-    files.sort();
     if files.is_empty() {
         bail!("--suite {}: no scene files (*.yaml) in it", dir.display());
     }

@@ -14,12 +14,8 @@ fn main() -> anyhow::Result<()> {
     let dir = PathBuf::from(args.next().unwrap_or_else(|| "params/scenarios".into()));
     let out = PathBuf::from(args.next().unwrap_or_else(|| "docs/img/scenarios".into()));
     std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;
-    let mut files: Vec<PathBuf> = std::fs::read_dir(&dir)
-        .with_context(|| format!("reading {}", dir.display()))?
-        .filter_map(|e| e.ok().map(|e| e.path()))
-        .filter(|p| p.extension().is_some_and(|x| x == "yaml"))
-        .collect();
-    files.sort();
+    let files = swan_sim::scenes::scene_files(&dir)
+        .with_context(|| format!("reading {}", dir.display()))?;
     for f in files {
         let world = World::load(&f)?;
         let params = SimParams::default();

@@ -3,7 +3,7 @@
 
 use crate::procgen;
 use crate::world::{SceneError, World};
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 pub const TRAINING: &str = include_str!("../../../params/scenes/training.yaml");
 pub const TEST1_OBSTACLES: &str = include_str!("../../../params/scenes/test1_obstacles.yaml");
@@ -58,6 +58,16 @@ pub fn scene_name(scene: &str) -> String {
         .and_then(|s| s.to_str())
         .unwrap_or(scene)
         .to_string()
+}
+
+/// The scene files of a folder (`*.yaml`, `*.yml`), sorted by path: a scenario suite.
+pub fn scene_files(dir: &Path) -> std::io::Result<Vec<PathBuf>> {
+    let mut files: Vec<PathBuf> = std::fs::read_dir(dir)?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.is_file() && p.extension().is_some_and(|x| x == "yaml" || x == "yml"))
+        .collect();
+    files.sort();
+    Ok(files)
 }
 
 /// Where [`find`] got a scene from.

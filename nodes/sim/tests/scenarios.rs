@@ -8,13 +8,7 @@ use swan_sim::world::World;
 
 fn suite() -> Vec<PathBuf> {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../params/scenarios");
-    let mut files: Vec<PathBuf> = std::fs::read_dir(&dir)
-        .expect("params/scenarios")
-        .filter_map(|e| e.ok().map(|e| e.path()))
-        .filter(|p| p.extension().is_some_and(|x| x == "yaml"))
-        .collect();
-    files.sort();
-    files
+    swan_sim::scenes::scene_files(&dir).expect("params/scenarios")
 }
 
 #[test]
