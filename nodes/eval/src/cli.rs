@@ -230,12 +230,13 @@ pub fn run(args: &Args, command_line: &str) -> anyhow::Result<Outcome> {
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("creating {}", args.out.display()))?;
     write(&args.out.join("params.yaml"), setup.params.dump()?)?;
+    // Results name scenes as the runs do: a file's scene by its `name` (two of one name are
+    // refused here, before any run).
+    let scene_names = protocol::scene_labels(&p.scenes)?;
     let t0 = Instant::now();
     let records = protocol::run(p, &setup)?;
     let wall_s = t0.elapsed().as_secs_f64();
     let method_names: Vec<String> = p.methods.iter().map(|m| m.name.clone()).collect();
-    // Results name scenes as the runs do: a file's scene by its `name`.
-    let scene_names = protocol::scene_labels(&p.scenes)?;
     let mut summaries = Vec::new();
     for s in &scene_names {
         for m in &method_names {
@@ -358,7 +359,7 @@ pub fn run(args: &Args, command_line: &str) -> anyhow::Result<Outcome> {
         ),
     )?;
     if args.plots {
-        plots(args, &setup, &summaries, &method_names)?;
+        plots(args, &setup, &summaries, &scene_names, &method_names)?;
     }
     Ok(Outcome {
         records,
@@ -383,10 +384,10 @@ fn plots(
     args: &Args,
     setup: &Setup,
     summaries: &[Summary],
+    scene_names: &[String],
     methods: &[String],
 ) -> anyhow::Result<()> {
     let p = &args.protocol;
-    let scene_names = protocol::scene_labels(&p.scenes)?;
     let dir = args.out.join("plots");
     std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
     type Metric = (&'static str, fn(&Summary) -> f64);

@@ -311,20 +311,25 @@ fn labelled_world(scene: &str) -> Result<(World, String), ProtocolError> {
 /// How the results of `scenes` name them, in order (see [`Scene::name`]); two scenes of one
 /// name are an error, since their rows could not be told apart.
 pub fn scene_labels(scenes: &[String]) -> Result<Vec<String>, ProtocolError> {
-    let mut labels: Vec<String> = Vec::with_capacity(scenes.len());
-    for (i, s) in scenes.iter().enumerate() {
-        let (_, label) = labelled_world(s)?;
-        if let Some(j) = labels.iter().position(|l| *l == label) {
+    let labels = scenes
+        .iter()
+        .map(|s| labelled_world(s).map(|(_, label)| label))
+        .collect::<Result<Vec<_>, _>>()?;
+    unique_labels(scenes, labels)
+}
+
+/// `labels` (one per scene of `scenes`, in order) if no two are the same.
+fn unique_labels(scenes: &[String], labels: Vec<String>) -> Result<Vec<String>, ProtocolError> {
+    for (i, label) in labels.iter().enumerate() {
+        if let Some(j) = labels[..i].iter().position(|l| l == label) {
             return Err(ProtocolError::Scene {
-                scene: s.clone(),
+                scene: scenes[i].clone(),
                 message: format!(
                     "named `{label}` like `{}`: results are by name, so give one of them another `name:`",
                     scenes[j]
                 ),
             });
         }
-        debug_assert_eq!(labels.len(), i);
-        labels.push(label);
     }
     Ok(labels)
 }
@@ -443,11 +448,19 @@ fn fmt_secs(s: f64) -> String {
 
 /// Runs the protocol; records come back in (scene, method, seed) order.
 pub fn run(protocol: &Protocol, setup: &Setup) -> Result<Vec<RunRecord>, ProtocolError> {
-    let labels = scene_labels(&protocol.scenes)?;
     let mut scenes = BTreeMap::new();
     for s in &protocol.scenes {
         scenes.insert(s.clone(), scene(s, setup, protocol.navigation)?);
     }
+    // Named by the scenes just built, rather than loading every world again.
+    let labels = unique_labels(
+        &protocol.scenes,
+        protocol
+            .scenes
+            .iter()
+            .map(|s| scenes[s].name.clone())
+            .collect(),
+    )?;
     // Jobs ordered seed-major so early progress samples every scene and method.
     let mut jobs = Vec::new();
     for seed in protocol.seeds() {
