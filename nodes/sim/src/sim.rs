@@ -317,11 +317,7 @@ pub struct EpisodeMetrics {
 impl EpisodeMetrics {
     /// Straight line over path travelled (1: straight to the goal); NaN before the robot moved.
     pub fn path_efficiency(&self) -> f64 {
-        if self.distance_m > 1e-9 {
-            (self.straight_line_m / self.distance_m).min(1.0)
-        } else {
-            f64::NAN
-        }
+        path_efficiency(self.straight_line_m, self.distance_m)
     }
 
     /// Turning beyond what the task needs, per metre travelled, rad/m; NaN before the robot moved.
@@ -858,6 +854,16 @@ impl Sim {
         }
         state.in_contact = now_contacts;
         in_contact.then_some(active)
+    }
+}
+
+/// Straight line over path travelled, capped at 1; NaN before the robot moved (also for the
+/// wire message's fields).
+pub fn path_efficiency(straight_line_m: f64, distance_m: f64) -> f64 {
+    if distance_m > 1e-9 {
+        (straight_line_m / distance_m).min(1.0)
+    } else {
+        f64::NAN
     }
 }
 

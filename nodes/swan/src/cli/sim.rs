@@ -811,10 +811,9 @@ fn row(k: u32, ep: &EpisodeRecord, m: &EpisodeMetrics) -> Vec<String> {
         format!("{:.1}", m.stopped_time_s),
         m.froze.to_string(),
         format!("{:.2}", m.min_ttc_s),
-        if m.distance_m > 1e-9 {
-            format!("{:.3}", (m.straight_line_m / m.distance_m).min(1.0))
-        } else {
-            "-".into()
+        match swan_sim::sim::path_efficiency(m.straight_line_m, m.distance_m) {
+            e if e.is_nan() => "-".into(),
+            e => format!("{e:.3}"),
         },
         ep.messages("policy").to_string(),
         ep.messages("fallback").to_string(),
