@@ -354,3 +354,22 @@ fn the_shipped_params_describe_one_robot() {
         "{msg}"
     );
 }
+
+/// The overlays the docs name (params/overlays: the mixed crowd, the realism knobs) load on top
+/// of the simulation's params and change what they say they change.
+#[test]
+fn the_shipped_overlays_load_and_take_effect() {
+    let dir = find_params_dir(None).expect("params");
+    let base = StackParams::load_sim(&dir, &[]).expect("sim params");
+    let mixed = StackParams::load_sim(&dir, &[dir.join("overlays/mixed_crowd.yaml")])
+        .expect("mixed crowd overlay");
+    assert_ne!(base.headless_sim.sim.crowd, mixed.headless_sim.sim.crowd);
+    let real =
+        StackParams::load_sim(&dir, &[dir.join("overlays/realism.yaml")]).expect("realism overlay");
+    assert_eq!(real.headless_sim.sim.lidar_front.dropout_probability, 0.05);
+    assert_eq!(
+        real.headless_sim.sim.lidar_rear.mixed_pixel_probability,
+        0.5
+    );
+    assert_eq!(base.headless_sim.sim.lidar_front.dropout_probability, 0.0);
+}
