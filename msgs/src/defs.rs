@@ -74,6 +74,10 @@ const TABLE: &[(&str, &str)] = &[
         "std_msgs/Header header\ngeometry_msgs/Pose pose\n",
     ),
     (
+        "geometry_msgs/PoseArray",
+        "std_msgs/Header header\ngeometry_msgs/Pose[] poses\n",
+    ),
+    (
         "geometry_msgs/PoseWithCovariance",
         "geometry_msgs/Pose pose\nfloat64[36] covariance\n",
     ),

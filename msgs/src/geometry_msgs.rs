@@ -94,6 +94,18 @@ pub struct PoseStamped {
     pub pose: Pose,
 }
 
+/// `geometry_msgs/PoseArray`: poses sharing one header (e.g. hand-labelled leg positions).
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "proptest", derive(proptest_derive::Arbitrary))]
+pub struct PoseArray {
+    pub header: Header,
+    #[cfg_attr(
+        test,
+        proptest(strategy = "crate::arbitrary::small_vec(proptest::arbitrary::any::<Pose>())")
+    )]
+    pub poses: Vec<Pose>,
+}
+
 /// `geometry_msgs/PoseWithCovariance`.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[cfg_attr(feature = "proptest", derive(proptest_derive::Arbitrary))]
@@ -198,6 +210,7 @@ crate::ros_message!(Vector3, "geometry_msgs", "Vector3");
 crate::ros_message!(Quaternion, "geometry_msgs", "Quaternion");
 crate::ros_message!(Pose, "geometry_msgs", "Pose");
 crate::ros_message!(PoseStamped, "geometry_msgs", "PoseStamped");
+crate::ros_message!(PoseArray, "geometry_msgs", "PoseArray");
 crate::ros_message!(PoseWithCovariance, "geometry_msgs", "PoseWithCovariance");
 crate::ros_message!(Twist, "geometry_msgs", "Twist");
 crate::ros_message!(TwistStamped, "geometry_msgs", "TwistStamped");

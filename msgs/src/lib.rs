@@ -104,6 +104,7 @@ macro_rules! for_all_messages {
             $crate::geometry_msgs::Quaternion,
             $crate::geometry_msgs::Pose,
             $crate::geometry_msgs::PoseStamped,
+            $crate::geometry_msgs::PoseArray,
             $crate::geometry_msgs::PoseWithCovariance,
             $crate::geometry_msgs::Twist,
             $crate::geometry_msgs::TwistStamped,

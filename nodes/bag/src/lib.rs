@@ -4,7 +4,9 @@
 //! - [`BagWriter`]: a bag directory (`metadata.yaml`, `<name>_<n>.mcap`), `ros2` profile,
 //!   `ros2msg` schemas, CDR, QoS metadata, zstd chunks, size/duration splits, crash-safe.
 //! - [`BagReader`]: bag directories (rosbag2, `rosbags`, this crate; MCAP or SQLite `.db3`
-//!   storage) or bare `.mcap`/`.db3` files,
+//!   storage) or bare `.mcap`/`.db3` files, and ROS 1 bags (`.bag`, format 2.0: messages
+//!   converted to ROS 2 CDR with the definitions the bag carries, `Header.seq` dropped,
+//!   types named `pkg/msg/Type`),
 //!   in log-time order across split files, with topic and time filters; damaged files are
 //!   read as far as they go and what was skipped is listed in a [`ReadReport`].
 //! - [`BagInfo`]: what `ros2 bag info` shows.
@@ -20,6 +22,7 @@ pub mod qos;
 mod reader;
 mod recover;
 mod report;
+mod ros1;
 mod writer;
 
 pub use error::BagError;

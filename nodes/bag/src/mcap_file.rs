@@ -65,6 +65,8 @@ pub(crate) enum BlockKind {
     /// Rows of a `.db3` file's `messages` table, `(timestamp, id)` from `from` to `to`
     /// inclusive.
     Db3 { from: (i64, i64), to: (i64, i64) },
+    /// A chunk or a run of records of a ROS 1 bag.
+    Ros1(crate::ros1::Span),
 }
 
 #[derive(Debug, Clone)]
@@ -102,6 +104,8 @@ pub(crate) struct McapFile {
     bad_chunks: std::collections::HashSet<u64>,
     /// The database, for a rosbag2 SQLite file (`.db3`) read through the same interface.
     db3: Option<crate::db3::Db3>,
+    /// The converter, for a ROS 1 bag (`.bag`) read through the same interface.
+    ros1: Option<crate::ros1::Ros1File>,
 }
 
 /// What a file's summary section offers.
@@ -157,11 +161,39 @@ impl McapFile {
                 schemas: HashMap::new(),
                 bad_chunks: Default::default(),
                 db3: Some(db),
+                ros1: None,
             });
+        }
+        if head.starts_with(crate::ros1::MAGIC) {
+            let (ros1, index) = crate::ros1::Ros1File::open(&file, path, size, options, report);
+            return Ok(Self {
+                path: path.to_path_buf(),
+                file,
+                size,
+                // Counts come from the scan itself; damage was reported while scanning.
+                has_summary: false,
+                channels: index.channels,
+                blocks: index.blocks,
+                counts: index.counts,
+                start: index.start,
+                end: index.end,
+                options,
+                schemas: HashMap::new(),
+                bad_chunks: Default::default(),
+                db3: None,
+                ros1: Some(ros1),
+            });
+        }
+        if head.starts_with(b"#ROSBAG V") || head.starts_with(b"#ROSRECORD") {
+            let line = head.split(|&b| b == b'\n').next().unwrap_or_default();
+            return Err(OpenFailure::NotMcap(format!(
+                "a ROS 1 bag of format {:?}: only format 2.0 (`#ROSBAG V2.0`) is read",
+                String::from_utf8_lossy(line)
+            )));
         }
         if head.get(..8) != Some(MAGIC.as_slice()) {
             return Err(OpenFailure::NotMcap(format!(
-                "starts with {:02x?}, not the MCAP magic",
+                "starts with {:02x?}: not MCAP, SQLite or a ROS 1 bag (`#ROSBAG V2.0`)",
                 &head[..head.len().min(8)]
             )));
         }
@@ -179,6 +211,7 @@ impl McapFile {
             schemas: HashMap::new(),
             bad_chunks: Default::default(),
             db3: None,
+            ros1: None,
         };
         match f.read_summary() {
             Ok(Summary::Indexed) => f.has_summary = true,
@@ -202,6 +235,11 @@ impl McapFile {
     /// Whether this is a rosbag2 SQLite file rather than MCAP.
     pub(crate) fn is_db3(&self) -> bool {
         self.db3.is_some()
+    }
+
+    /// Whether this is a ROS 1 bag (messages converted to CDR on load).
+    pub(crate) fn is_ros1(&self) -> bool {
+        self.ros1.is_some()
     }
 
     fn reset_index(&mut self) {
@@ -593,6 +631,7 @@ impl McapFile {
                     None
                 }
             },
+            BlockKind::Ros1(span) => self.ros1.as_ref()?.load(&self.file, &span, report),
         }
     }
 

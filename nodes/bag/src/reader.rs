@@ -124,7 +124,8 @@ fn split_index(path: &Path) -> (u64, String) {
 }
 
 impl BagReader {
-    /// Opens a bag directory or a single `.mcap` file with default limits.
+    /// Opens a bag directory or a single `.mcap`, `.db3` or ROS 1 `.bag` file (recognised
+    /// by content) with default limits.
     pub fn open(path: impl AsRef<Path>) -> Result<Self, BagError> {
         Self::open_with(path, ReadOptions::default())
     }
@@ -168,7 +169,7 @@ impl BagReader {
             return Err(BagError::NotABag {
                 path,
                 reason: format!(
-                    "no readable storage file (MCAP or SQLite): {}",
+                    "no readable storage file (MCAP, SQLite or ROS 1 bag): {}",
                     report.to_string().trim_end()
                 ),
             });
@@ -280,9 +281,11 @@ impl BagReader {
     }
 
     /// rosbag2's storage identifier for the files: `sqlite3` when every file is a `.db3`
-    /// database, else `mcap`.
+    /// database, `rosbag1` when every file is a ROS 1 bag, else `mcap`.
     pub fn storage_identifier(&self) -> &'static str {
-        if self.files.iter().all(McapFile::is_db3) {
+        if self.files.iter().all(McapFile::is_ros1) {
+            "rosbag1"
+        } else if self.files.iter().all(McapFile::is_db3) {
             "sqlite3"
         } else {
             "mcap"

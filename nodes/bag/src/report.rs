@@ -51,6 +51,16 @@ pub enum IssueKind {
     },
     #[error("{messages} message(s) on channel {channel_id}, which no channel record defines")]
     UnknownChannel { channel_id: u16, messages: u64 },
+    /// ROS 1 messages that could not be converted to CDR with their connection's definition
+    /// (data shorter or longer than the definition says, or a definition that does not
+    /// parse); the first reason is given.
+    #[error("{topic} ({type_name}): {messages} ROS 1 message(s) not converted to CDR: {reason}")]
+    Ros1Conversion {
+        topic: String,
+        type_name: String,
+        messages: u64,
+        reason: String,
+    },
 }
 
 /// One skipped part of a bag.
