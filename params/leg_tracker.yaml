@@ -42,13 +42,14 @@ leg_tracker:
         static_fraction: 0.6
         track_exclusion_radius_m: 0.5
         exclusion_min_travel_m: 0.5
+        prior_map_margin_m: 0.1
       classifier:
         model_path: ''
         leg_threshold: 0.5
       people:
         max_leg_pair_distance_m: 0.55
         allow_single_leg: true
-        single_leg_threshold: 0.6
+        single_leg_threshold: 0.8
         person_radius_m: 0.3
         track_leg_radius_m: 0.4
       tracking:
@@ -68,4 +69,8 @@ leg_tracker:
         reid_distance_m: 1.2
         reid_window_s: 3.0
         reid_min_silence_s: 0.3
+        confirm_min_travel_m: 0.3
+        tentative_max_age_s: 10.0
+        max_publish_coast_s: 0.5
+        birth_min_legs: 2
     use_sim_time: false

@@ -28,6 +28,7 @@
 pub mod classifier;
 pub mod hungarian;
 pub mod input;
+pub mod labelled;
 pub mod metrics;
 pub mod node;
 pub mod params;
@@ -49,7 +50,8 @@ use segment::Cluster;
 use serde::Serialize;
 use static_map::StaticMap;
 use std::collections::HashMap;
-use swan_common::{DVec2, Person, Pose2, Scan, Time};
+use swan_common::grid::occupancy::OCCUPIED;
+use swan_common::{DVec2, GridMap, Person, Pose2, Scan, Time};
 use tracker::{PersonMeasurement, Tracker};
 
 /// A classified cluster, for markers and for the evaluation.
@@ -107,6 +109,8 @@ pub struct State {
     odom: OdomBuffer,
     static_map: StaticMap,
     tracker: Tracker,
+    /// The prior map (occupancy, its own frame) and its pose in odom, when given.
+    prior_map: Option<(GridMap<i8>, Pose2)>,
     stats: InputStats,
     last_stamp_per_frame: HashMap<String, Time>,
     last_stamp: Time,
@@ -136,6 +140,7 @@ impl State {
             odom: OdomBuffer::default(),
             static_map: StaticMap::new(&params.static_map),
             tracker: Tracker::default(),
+            prior_map: None,
             stats: InputStats::default(),
             last_stamp_per_frame: HashMap::new(),
             last_stamp: Time::ZERO,
@@ -171,6 +176,25 @@ impl State {
 
     pub fn stats(&self) -> &InputStats {
         &self.stats
+    }
+
+    /// Sets the prior map and where it lies in odom (`odom <- map`); `None` drops it.
+    /// Leg-sized clusters on its occupied cells are structure (`static_map.prior_map_margin_m`).
+    pub fn set_prior_map(&mut self, map: Option<(GridMap<i8>, Pose2)>) {
+        self.prior_map = map.filter(|(_, pose)| pose.is_finite());
+    }
+
+    /// Moves the prior map in odom (localisation corrected `odom <- map`).
+    pub fn set_prior_map_pose(&mut self, odom_from_map: Pose2) {
+        if let Some((_, pose)) = &mut self.prior_map
+            && odom_from_map.is_finite()
+        {
+            *pose = odom_from_map;
+        }
+    }
+
+    pub fn has_prior_map(&self) -> bool {
+        self.prior_map.is_some()
     }
 
     pub fn tracker(&self) -> &Tracker {
@@ -273,6 +297,10 @@ fn process_scan(
             hits as f64 >= mp.static_fraction * c.len() as f64
         };
         let (f, g) = segment::features(clean, c, params.input.mixed_pixel_jump_m);
+        let on_static = on_static
+            || state.prior_map.as_ref().is_some_and(|(map, pose)| {
+                on_prior_map(map, pose, g.centre_odom_m, mp.prior_map_margin_m)
+            });
         let probability = if on_static {
             0.0
         } else {
@@ -355,6 +383,34 @@ fn process_scan(
         }
     }
     Ok(())
+}
+
+/// Whether `p` (odom) lies within `margin_m` of an occupied cell of `map` (placed at
+/// `odom_from_map`); never for a negative margin or a point off the map.
+fn on_prior_map(map: &GridMap<i8>, odom_from_map: &Pose2, p: DVec2, margin_m: f64) -> bool {
+    if margin_m < 0.0 || map.resolution_m <= 0.0 {
+        return false;
+    }
+    let q = odom_from_map.inverse_transform_point(p);
+    let r = (margin_m / map.resolution_m).ceil() as i64;
+    let Some((cx, cy)) = map.cell_of(q) else {
+        return false;
+    };
+    for dy in -r..=r {
+        for dx in -r..=r {
+            let (ix, iy) = (cx as i64 + dx, cy as i64 + dy);
+            if ix < 0 || iy < 0 {
+                continue;
+            }
+            let (ix, iy) = (ix as usize, iy as usize);
+            if map.get(ix, iy).is_some_and(|&v| v >= OCCUPIED)
+                && map.cell_centre(ix, iy).distance(q) <= margin_m + 0.5 * map.resolution_m
+            {
+                return true;
+            }
+        }
+    }
+    false
 }
 
 #[cfg(test)]

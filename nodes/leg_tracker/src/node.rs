@@ -74,6 +74,8 @@ pub const FAULTS: &[&str] = &[
     "odom_frames",
     "scan_recv",
     "odom_recv",
+    "map_tf",
+    "bad_map",
 ];
 
 /// The node's state between inputs.
@@ -86,6 +88,9 @@ pub struct LegTrackerNode {
     counters: Counters,
     throttle: Throttle,
     published: u64,
+    /// The prior map's frame once one was given; placed in odom through tf at every scan.
+    prior_map_frame: Option<String>,
+    prior_map: Option<swan_common::GridMap<i8>>,
 }
 
 impl LegTrackerNode {
@@ -98,6 +103,8 @@ impl LegTrackerNode {
             counters: Counters::default(),
             throttle: Throttle::new(p.warn_period_s),
             published: 0,
+            prior_map_frame: None,
+            prior_map: None,
             p,
         })
     }
@@ -140,6 +147,29 @@ impl LegTrackerNode {
         }
     }
 
+    /// A prior map (the route planner's `/map`): leg-sized clusters on its occupied cells are
+    /// structure, once tf places the map in odom (`tracker.static_map.prior_map_margin_m`).
+    pub fn on_map(&mut self, map: swan_common::GridMap<i8>) {
+        self.prior_map_frame = Some(map.frame_id.clone());
+        self.prior_map = Some(map);
+        self.state.set_prior_map(None);
+    }
+
+    fn place_prior_map(&mut self, now: Time, stamp: Time, tf: &dyn Transforms) {
+        let Some(frame) = self.prior_map_frame.clone() else {
+            return;
+        };
+        let odom = self.p.tracker.odom_frame_id.clone();
+        match tf.lookup(&odom, &frame, stamp) {
+            Ok(pose) if self.state.has_prior_map() => self.state.set_prior_map_pose(pose),
+            Ok(pose) => {
+                let map = self.prior_map.clone();
+                self.state.set_prior_map(map.map(|m| (m, pose)));
+            }
+            Err(e) => self.fault(now, "map_tf", || format!("{odom} <- {frame}: {e}")),
+        }
+    }
+
     /// One scan: the people after it, or `None` when the scan could not be used (its lidar's
     /// mount unknown, or refused by the core: no odometry for its stamp, out of order, ...).
     pub fn on_scan(&mut self, now: Time, scan: &Scan, tf: &dyn Transforms) -> Option<Output> {
@@ -170,6 +200,7 @@ impl LegTrackerNode {
                 }
             }
         }
+        self.place_prior_map(now, scan.stamp, tf);
         let out = update(&self.p.tracker, &mut self.state, std::slice::from_ref(scan));
         for (frame, reason) in &out.rejected {
             let (frame, reason) = (frame.clone(), *reason);
@@ -242,6 +273,8 @@ fn describe(kind: &str) -> &'static str {
         "odom_frames" => "Odometry in unexpected frames dropped",
         "scan_recv" => "undecodable LaserScan sample",
         "odom_recv" => "undecodable Odometry sample",
+        "bad_map" => "malformed or undecodable prior map dropped",
+        "map_tf" => "no transform placing the prior map in odom; its last placement is used",
         _ => "input dropped",
     }
 }
@@ -357,6 +390,41 @@ mod tests {
             n.stats_line()
         );
         assert!(n.stats_line().contains("people_published="));
+    }
+
+    /// A prior map is used once tf places it in odom; without the transform it is counted,
+    /// and the scans still go through.
+    #[test]
+    fn a_prior_map_is_placed_through_tf() {
+        use swan_common::GridMap;
+        use swan_common::grid::occupancy::FREE;
+        let mut n = LegTrackerNode::new(LegTrackerNodeParams::default()).expect("built-in model");
+        n.on_map(GridMap::new(
+            "map",
+            DVec2::new(-5.0, -5.0),
+            0.1,
+            100,
+            100,
+            FREE,
+        ));
+        let mut tf = tf();
+        n.on_odom(t(0.0), &odom(t(0.0), "base_link"));
+        n.on_odom(t(0.2), &odom(t(0.2), "base_link"));
+        assert!(
+            n.on_scan(t(0.1), &scan(t(0.1), "laser_front"), &tf)
+                .is_some()
+        );
+        assert_eq!(n.counters().get("map_tf"), 1);
+        assert!(!n.state().has_prior_map());
+        tf.insert("odom", "map", t(0.0), Pose2::IDENTITY, true)
+            .expect("test input");
+        n.on_odom(t(0.4), &odom(t(0.4), "base_link"));
+        assert!(
+            n.on_scan(t(0.3), &scan(t(0.3), "laser_front"), &tf)
+                .is_some()
+        );
+        assert!(n.state().has_prior_map());
+        assert_eq!(n.counters().get("map_tf"), 1);
     }
 
     #[test]

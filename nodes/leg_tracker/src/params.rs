@@ -91,6 +91,11 @@ pub struct StaticMapParams {
     /// A track protects its surroundings only once it has moved this far from where it was
     /// born; a leg-like post is tracked at first but never moves, so it is still learned.
     pub exclusion_min_travel_m: f64,
+    /// With a prior map (the route planner's `/map`, placed through tf `odom <- map`), a
+    /// leg-sized cluster whose centre lies within this distance of an occupied map cell is
+    /// structure: walls, pillars and fixed furniture the map holds, metres. Negative: the map
+    /// is not used.
+    pub prior_map_margin_m: f64,
 }
 
 /// The trained leg classifier.
@@ -161,6 +166,19 @@ pub struct TrackingParams {
     pub reid_window_s: f64,
     /// A still-living track counts as lost once silent for this long, seconds.
     pub reid_min_silence_s: f64,
+    /// Motion evidence: a tentative track is confirmed only once it has also moved this far
+    /// from where it was born (furniture legs never do; a person standing still from the
+    /// start is not published, and stays an obstacle for the maps), metres. 0: hits alone.
+    pub confirm_min_travel_m: f64,
+    /// A tentative track with its hits but not yet the travel is kept while it is updated at
+    /// least this often, up to this age, seconds.
+    pub tentative_max_age_s: f64,
+    /// A confirmed track silent for longer is not published (kept for its identity until
+    /// `track_timeout_s`): coasting at constant velocity on a ghost draws lines, seconds.
+    pub max_publish_coast_s: f64,
+    /// Legs a measurement needs to start a track (1 or 2): lone leg-like clutter is the main
+    /// source of ghosts on real scans, while a person, once tracked, is kept on one leg.
+    pub birth_min_legs: u32,
 }
 
 impl Default for LegTrackerParams {
@@ -219,6 +237,7 @@ impl Default for StaticMapParams {
             static_fraction: 0.6,
             track_exclusion_radius_m: 0.5,
             exclusion_min_travel_m: 0.5,
+            prior_map_margin_m: 0.1,
         }
     }
 }
@@ -237,7 +256,7 @@ impl Default for PeopleParams {
         Self {
             max_leg_pair_distance_m: 0.55,
             allow_single_leg: true,
-            single_leg_threshold: 0.6,
+            single_leg_threshold: 0.8,
             person_radius_m: 0.3,
             track_leg_radius_m: 0.4,
         }
@@ -263,6 +282,10 @@ impl Default for TrackingParams {
             reid_distance_m: 1.2,
             reid_window_s: 3.0,
             reid_min_silence_s: 0.3,
+            confirm_min_travel_m: 0.3,
+            tentative_max_age_s: 10.0,
+            max_publish_coast_s: 0.5,
+            birth_min_legs: 2,
         }
     }
 }
@@ -341,6 +364,12 @@ impl NodeParams for LegTrackerParams {
         check_positive("static_map.max_gap_s", m.max_gap_s)?;
         check_fraction("static_map.static_fraction", m.static_fraction)?;
         check_range(
+            "static_map.prior_map_margin_m",
+            m.prior_map_margin_m,
+            -1.0,
+            2.0,
+        )?;
+        check_range(
             "static_map.track_exclusion_radius_m",
             m.track_exclusion_radius_m,
             0.0,
@@ -401,6 +430,25 @@ impl NodeParams for LegTrackerParams {
         check_range(
             "tracking.reid_min_silence_s",
             t.reid_min_silence_s,
+            0.0,
+            10.0,
+        )?;
+        check_range_int("tracking.birth_min_legs", i64::from(t.birth_min_legs), 1, 2)?;
+        check_range(
+            "tracking.confirm_min_travel_m",
+            t.confirm_min_travel_m,
+            0.0,
+            5.0,
+        )?;
+        check_range(
+            "tracking.tentative_max_age_s",
+            t.tentative_max_age_s,
+            0.0,
+            600.0,
+        )?;
+        check_range(
+            "tracking.max_publish_coast_s",
+            t.max_publish_coast_s,
             0.0,
             10.0,
         )?;

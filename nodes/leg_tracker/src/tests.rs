@@ -226,6 +226,66 @@ fn a_post_beside_a_wall_is_learned_as_structure_and_never_published_for_long() {
     assert!(out.obstacle_points_m.iter().any(|q| q.distance(post) < 0.1));
 }
 
+/// A prior map that holds a post makes it structure from the first scan (no 2 s of learning),
+/// wherever tf puts the map in odom; a leg elsewhere is still a leg.
+#[test]
+fn a_post_on_the_prior_map_is_structure_from_the_first_scan() {
+    use swan_common::GridMap;
+    use swan_common::grid::occupancy::{FREE, OCCUPIED};
+    let mut params = LegTrackerParams::default();
+    params.static_map.enabled = false;
+    let post_odom = DVec2::new(3.0, 2.0);
+    let free_post = DVec2::new(3.0, -2.0);
+    // The map is 1 m off the odometry frame: the post is at (2, 2) in `map`.
+    let odom_from_map = Pose2::new(1.0, 0.0, 0.0);
+    let mut map = GridMap::new("map", DVec2::new(-5.0, -5.0), 0.05, 200, 200, FREE);
+    let (ix, iy) = map.cell_of(DVec2::new(2.0, 2.0)).expect("on the map");
+    *map.get_mut(ix, iy).expect("cell") = OCCUPIED;
+    let scene = |_t: f64| {
+        (
+            World {
+                walls: wall_world(),
+                circles: vec![(post_odom, 0.06), (free_post, 0.06)],
+            },
+            Pose2::IDENTITY,
+        )
+    };
+    let mut run = Run::new(params.clone(), false);
+    let out = run.run(0.0, 2, scene);
+    let leg_at = |out: &Output, p: DVec2| {
+        out.legs
+            .iter()
+            .find(|l| l.position_m.distance(p) < 0.2)
+            .map(|l| (l.is_leg, l.on_static))
+    };
+    assert_eq!(leg_at(&out, post_odom), Some((true, false)), "no map yet");
+    run.state.set_prior_map(Some((map.clone(), odom_from_map)));
+    let out = run.run(0.2, 2, scene);
+    assert_eq!(
+        leg_at(&out, post_odom),
+        Some((false, true)),
+        "{:?}",
+        out.legs
+    );
+    assert_eq!(leg_at(&out, free_post), Some((true, false)));
+    // A negative margin turns the map off; a map placed elsewhere misses the post.
+    let mut off = params.clone();
+    off.static_map.prior_map_margin_m = -1.0;
+    let mut run = Run::new(off, false);
+    run.state.set_prior_map(Some((map.clone(), odom_from_map)));
+    assert_eq!(
+        leg_at(&run.run(0.0, 2, scene), post_odom),
+        Some((true, false))
+    );
+    let mut run = Run::new(params, false);
+    run.state
+        .set_prior_map(Some((map, Pose2::new(-1.0, 0.0, 0.0))));
+    assert_eq!(
+        leg_at(&run.run(0.0, 2, scene), post_odom),
+        Some((true, false))
+    );
+}
+
 #[test]
 fn a_walker_who_stops_stays_a_person() {
     let mut run = Run::new(LegTrackerParams::default(), false);

@@ -189,7 +189,7 @@ impl Tracker {
         }
         let a = hungarian::assign(&self.cost, nt, nm, FORBIDDEN);
         let mut used = vec![false; nm];
-        let mut newly_confirmed = Vec::new();
+        let mut ready = Vec::new();
         for (i, j) in a.iter().enumerate() {
             let Some(j) = *j else { continue };
             if self.cost[i * nm + j] >= FORBIDDEN {
@@ -199,13 +199,22 @@ impl Tracker {
             let tr = &mut self.tracks[i];
             tr.update(p, &meas[j], t);
             if !tr.confirmed && tr.hits >= p.confirm_hits {
-                tr.confirmed = true;
-                newly_confirmed.push(tr.id);
+                ready.push((tr.id, tr.travelled_m >= p.confirm_min_travel_m));
             }
             report.measurement_track[j] = Some(tr.id);
         }
-        for id in newly_confirmed {
-            if let Some(old) = self.reidentify(p, t, id) {
+        for (id, moved) in ready {
+            // A track that has not moved yet is still confirmed when it takes over a person
+            // lost a moment ago: the old track gave the motion evidence.
+            let taken = self.reidentify(p, t, id);
+            if !moved && taken.is_none() {
+                continue;
+            }
+            let now_id = taken.unwrap_or(id);
+            if let Some(tr) = self.tracks.iter_mut().find(|tr| tr.id == now_id) {
+                tr.confirmed = true;
+            }
+            if let Some(old) = taken {
                 for m in report.measurement_track.iter_mut() {
                     if *m == Some(id) {
                         *m = Some(old);
@@ -221,7 +230,11 @@ impl Tracker {
             let alive = if tr.confirmed {
                 silent <= p.track_timeout_s
             } else {
+                // Hits within the window, then (when motion is required) kept while seen.
                 tr.age_s(t) <= p.confirm_window_s
+                    || (tr.hits >= p.confirm_hits
+                        && silent <= p.confirm_window_s
+                        && tr.age_s(t) <= p.tentative_max_age_s)
             };
             if alive && tr.position_std_m() <= p.max_position_std_m {
                 kept.push(tr);
@@ -236,7 +249,8 @@ impl Tracker {
         report.deaths = (before - self.tracks.len()) as u32;
 
         for (j, m) in meas.iter().enumerate() {
-            if used[j] || m.probability < p.birth_threshold {
+            if used[j] || m.probability < p.birth_threshold || u32::from(m.legs) < p.birth_min_legs
+            {
                 continue;
             }
             let crowded = self
@@ -373,11 +387,12 @@ impl Tracker {
         }));
     }
 
-    /// Confirmed tracks as people at `t` (positions predicted to `t`).
+    /// Confirmed tracks as people at `t` (positions predicted to `t`), but not those coasting
+    /// longer than `max_publish_coast_s`.
     pub fn people(&self, p: &TrackingParams, t: Time, radius_m: f64) -> Vec<Person> {
         self.tracks
             .iter()
-            .filter(|tr| tr.confirmed)
+            .filter(|tr| tr.confirmed && t.secs_since(tr.last_update) <= p.max_publish_coast_s)
             .map(|tr| {
                 let dt = t.secs_since(tr.time).max(0.0);
                 Person {
@@ -482,7 +497,60 @@ mod tests {
         for k in 40..44 {
             tr.step(&p_off, at(k, 0.1), &[meas(2.9, 0.05)]);
         }
-        assert_ne!(tr.people(&p_off, at(43, 0.1), 0.3)[0].id, id);
+        // ... which, never seen to move, is not confirmed at all (motion evidence), and with
+        // hits alone is confirmed under a new identity.
+        assert!(tr.people(&p_off, at(43, 0.1), 0.3).is_empty());
+        let p_hits = TrackingParams {
+            confirm_min_travel_m: 0.0,
+            ..p_off
+        };
+        let mut tr = Tracker::default();
+        for k in 0..20 {
+            tr.step(&p_hits, at(k, 0.1), &[meas(1.0 * k as f64 * 0.1, 0.0)]);
+        }
+        for k in 20..40 {
+            tr.step(&p_hits, at(k, 0.1), &[]);
+        }
+        for k in 40..44 {
+            tr.step(&p_hits, at(k, 0.1), &[meas(2.9, 0.05)]);
+        }
+        assert_ne!(tr.people(&p_hits, at(43, 0.1), 0.3)[0].id, id);
+    }
+
+    #[test]
+    fn a_still_object_is_not_confirmed_and_a_coasting_track_is_not_published() {
+        let p = TrackingParams::default();
+        let mut tr = Tracker::default();
+        // A chair leg: hit every scan for 5 s, never moving.
+        for k in 0..50 {
+            tr.step(&p, at(k, 0.1), &[meas(2.0, 1.0)]);
+            assert!(tr.people(&p, at(k, 0.1), 0.3).is_empty(), "step {k}");
+        }
+        // A walker is confirmed once it has moved, then coasts: published for
+        // `max_publish_coast_s`, then kept unpublished.
+        let mut tr = Tracker::default();
+        for k in 0..10 {
+            tr.step(&p, at(k, 0.1), &[meas(0.1 * k as f64, 0.0)]);
+        }
+        assert_eq!(tr.people(&p, at(9, 0.1), 0.3).len(), 1);
+        for k in 10..30 {
+            tr.step(&p, at(k, 0.1), &[]);
+            let silent = (k - 9) as f64 * 0.1;
+            let published = !tr.people(&p, at(k, 0.1), 0.3).is_empty();
+            assert_eq!(
+                published,
+                silent <= p.max_publish_coast_s + 1e-9,
+                "{silent} s"
+            );
+            // Kept (for its identity) past the publishing limit; gone after the timeout (or
+            // sooner, once its position is too uncertain).
+            if silent <= p.max_publish_coast_s + 0.2 {
+                assert_eq!(tr.tracks.len(), 1, "{silent} s");
+            }
+            if silent > p.track_timeout_s + 1e-9 {
+                assert!(tr.tracks.is_empty(), "{silent} s");
+            }
+        }
     }
 
     #[test]

@@ -10,7 +10,7 @@ use crate::params::LegTrackerParams;
 use crate::segment::{self, Cluster, Features};
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
-use swan_common::{Pose2, Scan};
+use swan_common::{DVec2, Pose2, Scan};
 
 /// What one beam hit, as the labelling source knows it.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -135,6 +135,27 @@ pub fn add_mixed_pixels(
     }
 }
 
+/// Beam labels of a hand-labelled scan whose labels are leg positions (the lidar's frame, as
+/// the `leg_tracker` package's annotation tool writes them): a return within `radius_m` of a
+/// labelled leg hit that person's leg (`Person(k)`, k the leg's index), every other return is
+/// not a person. Only for scans whose every visible person is labelled.
+pub fn beam_labels_from_legs(scan: &Scan, legs_m: &[DVec2], radius_m: f64) -> Vec<BeamLabel> {
+    let r2 = radius_m * radius_m;
+    (0..scan.ranges_m.len())
+        .map(|i| {
+            if !scan.is_valid(i) {
+                return BeamLabel::Unknown;
+            }
+            let (r, a) = (f64::from(scan.ranges_m[i]), scan.beam_angle_rad(i));
+            let p = DVec2::new(r * a.cos(), r * a.sin());
+            legs_m
+                .iter()
+                .position(|l| l.distance_squared(p) <= r2)
+                .map_or(BeamLabel::Static, |k| BeamLabel::Person(k as u64))
+        })
+        .collect()
+}
+
 /// Sets weights so that both classes carry the same total weight.
 pub fn balance(samples: &mut [Sample]) {
     let pos = samples.iter().filter(|s| s.is_leg).count().max(1) as f64;
@@ -191,5 +212,25 @@ mod tests {
         balance(&mut s);
         assert_eq!(s[0].weight, s[1].weight);
         assert!(DVec2::new(s[0].weight, 0.0).is_finite());
+
+        // The same scan labelled by leg position instead of per beam: the same clusters.
+        let leg = DVec2::new(
+            2.0 * (-0.15f64 + 13.0 * inc).cos(),
+            2.0 * (-0.15f64 + 13.0 * inc).sin(),
+        );
+        let by_position = beam_labels_from_legs(&scan, &[leg], 0.2);
+        assert_eq!(by_position[12], BeamLabel::Person(0));
+        assert_eq!(by_position[40], BeamLabel::Static);
+        assert_eq!(by_position[0], BeamLabel::Unknown);
+        let c2 = labelled_clusters(
+            &params,
+            &scan,
+            &by_position,
+            Pose2::IDENTITY,
+            Pose2::IDENTITY,
+        );
+        assert_eq!(c2.len(), 2);
+        assert_eq!(c2[0].person_fraction, 1.0);
+        assert_eq!(c2[1].person_fraction, 0.0);
     }
 }

@@ -153,7 +153,7 @@ impl Graph {
         prior_map: Option<GridMap<i8>>,
     ) -> Result<Self, StackError> {
         let p = &params;
-        let legs = match config.perception {
+        let mut legs = match config.perception {
             Perception::GroundTruth => None,
             Perception::LegTracker => Some(LegTrackerNode::new(p.leg_tracker.clone())?),
         };
@@ -161,6 +161,10 @@ impl Graph {
             Navigation::Goal => None,
             Navigation::Route => {
                 let map = prior_map.ok_or(StackError::NoPriorMap)?;
+                // The route planner's /map reaches the leg tracker too, as over DDS.
+                if let Some(l) = legs.as_mut() {
+                    l.on_map(map.clone());
+                }
                 let rp = &p.route_planner;
                 Some((
                     RoutePlannerNode::new(rp.clone(), map),

@@ -17,7 +17,7 @@ use swan_leg_tracker::{LegTrackerNode, LegTrackerNodeParams, Output};
 use swan_msgs::builtin_interfaces::Duration as DurationMsg;
 use swan_msgs::convert::{self, ConvertError};
 use swan_msgs::geometry_msgs::{Point, Vector3};
-use swan_msgs::nav_msgs::Odometry;
+use swan_msgs::nav_msgs::{OccupancyGrid, Odometry};
 use swan_msgs::people_msgs::People;
 use swan_msgs::sensor_msgs::LaserScan;
 use swan_msgs::std_msgs::ColorRGBA;
@@ -183,6 +183,8 @@ fn run() -> anyhow::Result<()> {
             ros.subscription::<LaserScan>("scan_rear", Qos::sensor_data())?,
         ];
         let odom = ros.subscription::<Odometry>("odom", Qos::reliable().with_depth(100))?;
+        // The route planner's prior map (latched): legs on its occupied cells are structure.
+        let map = ros.subscription::<OccupancyGrid>("map", Qos::latched())?;
         let tf = TfListener::new(&ros, 2.0)?;
         let people_pub = ros.publisher::<People>("people", Qos::reliable())?;
         let markers_pub = if p.publish_markers {
@@ -220,6 +222,25 @@ fn run() -> anyhow::Result<()> {
                 _ = shutdown.wait() => break,
                 r = odom.recv() => {
                     push_odom(&mut node, r);
+                    continue;
+                }
+                r = map.recv() => {
+                    let now = clock.now();
+                    match r.map_err(|e| e.to_string()).and_then(|r| {
+                        convert::grid_from_msg(&r.msg).map_err(|e| e.to_string())
+                    }) {
+                        Ok((_, grid)) => {
+                            log::info!(
+                                "prior map {} x {} cells at {} m in {}",
+                                grid.width,
+                                grid.height,
+                                grid.resolution_m,
+                                grid.frame_id
+                            );
+                            node.on_map(grid);
+                        }
+                        Err(e) => node.fault(now, "bad_map", || e),
+                    }
                     continue;
                 }
                 r = scans[0].recv() => r,

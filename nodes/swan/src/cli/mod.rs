@@ -6,6 +6,7 @@
 pub mod bag;
 pub mod echo;
 pub mod eval;
+pub mod perception;
 pub mod sim;
 
 use std::process::ExitCode;
@@ -34,6 +35,11 @@ pub const COMMANDS: &[(&str, &str, Command)] = &[
         eval::main,
     ),
     (
+        "perception",
+        "the leg tracker on recorded, labelled scans (recall, precision, CLEAR-MOT)",
+        perception::main,
+    ),
+    (
         "echo",
         "print a topic's messages, one line each (like ros2 topic echo)",
         echo::main,
@@ -44,7 +50,7 @@ pub const COMMANDS: &[(&str, &str, Command)] = &[
 pub fn usage() -> String {
     let mut s = String::from("usage: swan <command> [args...]\n\ncommands:\n");
     for (name, what, _) in COMMANDS {
-        s.push_str(&format!("  {name:<6} {what}\n"));
+        s.push_str(&format!("  {name:<10} {what}\n"));
     }
     s.push_str("\n`swan <command> --help` shows a command's options.");
     s
