@@ -272,11 +272,8 @@ fn score(
     std::fs::write(&path, model.to_json())?;
     let mut node = LegTrackerNodeParams::default();
     node.tracker.classifier.model_path = path.display().to_string();
-    let i = &mut node.tracker.input;
-    i.self_footprint.front_m = 0.0;
-    i.self_footprint.rear_m = 0.0;
-    i.self_footprint.width_m = 0.0;
-    i.self_filter_padding_m = 0.0;
+    // The recordings' lidar stands alone: no robot body around it.
+    node.tracker.input.disable_self_filter();
     if labels.is_none() {
         node.tracker.static_map.enabled = false;
     }

@@ -181,6 +181,17 @@ pub struct TrackingParams {
     pub birth_min_legs: u32,
 }
 
+impl InputParams {
+    /// No robot body around the lidar (a lidar on a stand, as in recorded datasets): the self
+    /// footprint and its padding become zero, so no return is taken for the robot.
+    pub fn disable_self_filter(&mut self) {
+        self.self_footprint.front_m = 0.0;
+        self.self_footprint.rear_m = 0.0;
+        self.self_footprint.width_m = 0.0;
+        self.self_filter_padding_m = 0.0;
+    }
+}
+
 impl Default for LegTrackerParams {
     fn default() -> Self {
         Self {

@@ -308,11 +308,7 @@ fn tracker_params(a: &EvalArgs) -> anyhow::Result<LegTrackerNodeParams> {
         p.tracker.classifier.model_path = m.display().to_string();
     }
     if !a.self_filter {
-        let i = &mut p.tracker.input;
-        i.self_footprint.front_m = 0.0;
-        i.self_footprint.rear_m = 0.0;
-        i.self_footprint.width_m = 0.0;
-        i.self_filter_padding_m = 0.0;
+        p.tracker.input.disable_self_filter();
     }
     Ok(p)
 }
@@ -481,33 +477,17 @@ pub fn picture(e: &Evaluation) -> Picture {
         hi = hi.max(*q);
     }
     let mut pic = Picture::new(lo - DVec2::splat(0.5), hi + DVec2::splat(0.5));
-    for q in &e.background_m {
-        pic.shapes.push(Shape::Disc {
-            centre: *q,
-            radius_m: 0.02,
-            fill: GREY,
-        });
-    }
-    for q in &p.truth_m {
-        pic.shapes.push(Shape::Disc {
-            centre: *q,
-            radius_m: 0.04,
-            fill: GREEN,
-        });
-    }
-    for q in &p.matched_m {
-        pic.shapes.push(Shape::Disc {
-            centre: *q,
-            radius_m: 0.03,
-            fill: BLUE,
-        });
-    }
-    for q in &p.false_m {
-        pic.shapes.push(Shape::Disc {
-            centre: *q,
-            radius_m: 0.05,
-            fill: RED,
-        });
+    for (points, radius_m, fill) in [
+        (&e.background_m, 0.02, GREY),
+        (&p.truth_m, 0.04, GREEN),
+        (&p.matched_m, 0.03, BLUE),
+        (&p.false_m, 0.05, RED),
+    ] {
+        pic.shapes.extend(points.iter().map(|&centre| Shape::Disc {
+            centre,
+            radius_m,
+            fill,
+        }));
     }
     for q in &p.missed_m {
         pic.shapes.push(Shape::Ring {
