@@ -13,7 +13,7 @@ use std::sync::Arc;
 
 use rusqlite::{Connection as Db, OpenFlags};
 
-use crate::mcap_file::{Block, BlockKind, Connection, LoadedBlock};
+use crate::mcap_file::{Block, BlockKind, Connection, FileIndex, LoadedBlock};
 use crate::parse::MessageHeader;
 
 /// Messages per block: memory per loaded block stays small, queries stay few.
@@ -28,14 +28,6 @@ impl std::fmt::Debug for Db3 {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("Db3").finish_non_exhaustive()
     }
-}
-
-pub(crate) struct Db3Index {
-    pub channels: HashMap<u16, Arc<Connection>>,
-    pub counts: BTreeMap<u16, u64>,
-    pub blocks: Vec<Block>,
-    pub start: Option<u64>,
-    pub end: Option<u64>,
 }
 
 /// Log times are INTEGER nanoseconds; a negative one (never written by rosbag2) reads as 0.
@@ -57,7 +49,7 @@ fn columns(db: &Db, table: &str) -> rusqlite::Result<HashSet<String>> {
 impl Db3 {
     /// Opens and indexes a `.db3` file, read-only. The error says why it is not a usable
     /// rosbag2 SQLite file (damaged database, missing table or column).
-    pub(crate) fn open(path: &Path) -> Result<(Self, Db3Index), String> {
+    pub(crate) fn open(path: &Path) -> Result<(Self, FileIndex), String> {
         let db = Db::open_with_flags(
             path,
             OpenFlags::SQLITE_OPEN_READ_ONLY | OpenFlags::SQLITE_OPEN_NO_MUTEX,
@@ -70,7 +62,7 @@ impl Db3 {
         Ok((Self { db }, index))
     }
 
-    fn index(db: &Db) -> Result<Db3Index, IndexError> {
+    fn index(db: &Db) -> Result<FileIndex, IndexError> {
         let topic_cols = columns(db, "topics")?;
         let message_cols = columns(db, "messages")?;
         for (table, cols, needed) in [
@@ -174,7 +166,7 @@ impl Db3 {
         }
         let start = blocks.first().map(|b| b.start);
         let end = blocks.last().map(|b| b.end);
-        Ok(Db3Index {
+        Ok(FileIndex {
             channels,
             counts,
             blocks,

@@ -102,10 +102,26 @@ pub(crate) struct McapFile {
     schemas: HashMap<u16, parse::SchemaRecord>,
     /// Chunks already found bad while scanning: skipped (and not reported again) on read.
     bad_chunks: std::collections::HashSet<u64>,
-    /// The database, for a rosbag2 SQLite file (`.db3`) read through the same interface.
-    db3: Option<crate::db3::Db3>,
-    /// The converter, for a ROS 1 bag (`.bag`) read through the same interface.
-    ros1: Option<crate::ros1::Ros1File>,
+    storage: Storage,
+}
+
+/// What a file is read as, behind the one interface.
+#[derive(Debug)]
+enum Storage {
+    Mcap,
+    /// The database, for a rosbag2 SQLite file (`.db3`).
+    Db3(crate::db3::Db3),
+    /// The converter, for a ROS 1 bag (`.bag`).
+    Ros1(crate::ros1::Ros1File),
+}
+
+/// Where the messages of a file that is not MCAP are, as its opening found them.
+pub(crate) struct FileIndex {
+    pub channels: HashMap<u16, Arc<Connection>>,
+    pub counts: BTreeMap<u16, u64>,
+    pub blocks: Vec<Block>,
+    pub start: Option<u64>,
+    pub end: Option<u64>,
 }
 
 /// What a file's summary section offers.
@@ -146,43 +162,24 @@ impl McapFile {
         let head = read_at(&file, 0, size.min(16)).map_err(OpenFailure::Io)?;
         if head.as_slice() == parse::SQLITE_MAGIC {
             let (db, index) = crate::db3::Db3::open(path).map_err(OpenFailure::Db3)?;
-            return Ok(Self {
-                path: path.to_path_buf(),
+            // The counts come from the table itself: a full read must find them all.
+            return Ok(Self::indexed(
+                path,
                 file,
                 size,
-                // The counts come from the table itself: a full read must find them all.
-                has_summary: true,
-                channels: index.channels,
-                blocks: index.blocks,
-                counts: index.counts,
-                start: index.start,
-                end: index.end,
                 options,
-                schemas: HashMap::new(),
-                bad_chunks: Default::default(),
-                db3: Some(db),
-                ros1: None,
-            });
+                true,
+                index,
+                Storage::Db3(db),
+            ));
         }
         if head.starts_with(crate::ros1::MAGIC) {
             let (ros1, index) = crate::ros1::Ros1File::open(&file, path, size, options, report);
-            return Ok(Self {
-                path: path.to_path_buf(),
-                file,
-                size,
-                // Counts come from the scan itself; damage was reported while scanning.
-                has_summary: false,
-                channels: index.channels,
-                blocks: index.blocks,
-                counts: index.counts,
-                start: index.start,
-                end: index.end,
-                options,
-                schemas: HashMap::new(),
-                bad_chunks: Default::default(),
-                db3: None,
-                ros1: Some(ros1),
-            });
+            // Counts come from the scan itself; damage was reported while scanning.
+            let storage = Storage::Ros1(ros1);
+            return Ok(Self::indexed(
+                path, file, size, options, false, index, storage,
+            ));
         }
         if head.starts_with(b"#ROSBAG V") || head.starts_with(b"#ROSRECORD") {
             let line = head.split(|&b| b == b'\n').next().unwrap_or_default();
@@ -210,8 +207,7 @@ impl McapFile {
             options,
             schemas: HashMap::new(),
             bad_chunks: Default::default(),
-            db3: None,
-            ros1: None,
+            storage: Storage::Mcap,
         };
         match f.read_summary() {
             Ok(Summary::Indexed) => f.has_summary = true,
@@ -232,14 +228,41 @@ impl McapFile {
         Ok(f)
     }
 
+    /// A file whose opening indexed it (SQLite, ROS 1): nothing left to scan.
+    fn indexed(
+        path: &Path,
+        file: File,
+        size: u64,
+        options: ReadOptions,
+        has_summary: bool,
+        index: FileIndex,
+        storage: Storage,
+    ) -> Self {
+        Self {
+            path: path.to_path_buf(),
+            file,
+            size,
+            has_summary,
+            channels: index.channels,
+            blocks: index.blocks,
+            counts: index.counts,
+            start: index.start,
+            end: index.end,
+            options,
+            schemas: HashMap::new(),
+            bad_chunks: Default::default(),
+            storage,
+        }
+    }
+
     /// Whether this is a rosbag2 SQLite file rather than MCAP.
     pub(crate) fn is_db3(&self) -> bool {
-        self.db3.is_some()
+        matches!(self.storage, Storage::Db3(_))
     }
 
     /// Whether this is a ROS 1 bag (messages converted to CDR on load).
     pub(crate) fn is_ros1(&self) -> bool {
-        self.ros1.is_some()
+        matches!(self.storage, Storage::Ros1(_))
     }
 
     fn reset_index(&mut self) {
@@ -624,14 +647,26 @@ impl McapFile {
                 let data = read_at(&self.file, start, end - start).ok()?;
                 Some(self.decode_records(data, start, report))
             }
-            BlockKind::Db3 { from, to } => match self.db3.as_ref()?.load(from, to) {
+            BlockKind::Db3 { from, to } => match self.db3()?.load(from, to) {
                 Ok(b) => Some(b),
                 Err(reason) => {
                     report.push(&self.path, 0, 0, IssueKind::Db3Unreadable { reason });
                     None
                 }
             },
-            BlockKind::Ros1(span) => self.ros1.as_ref()?.load(&self.file, &span, report),
+            BlockKind::Ros1(span) => {
+                let Storage::Ros1(r) = &self.storage else {
+                    return None;
+                };
+                r.load(&self.file, &span, report)
+            }
+        }
+    }
+
+    fn db3(&self) -> Option<&crate::db3::Db3> {
+        match &self.storage {
+            Storage::Db3(db) => Some(db),
+            _ => None,
         }
     }
 

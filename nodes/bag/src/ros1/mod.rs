@@ -25,7 +25,7 @@ use std::os::unix::fs::FileExt;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
-use crate::mcap_file::{Block, BlockKind, Connection, LoadedBlock, ReadOptions};
+use crate::mcap_file::{Block, BlockKind, Connection, FileIndex, LoadedBlock, ReadOptions};
 use crate::parse::MessageHeader;
 use crate::qos::{QosProfile, profiles_to_yaml};
 use crate::report::{IssueKind, ReadReport};
@@ -67,15 +67,6 @@ pub(crate) enum Span {
         end: u64,
         first_seq: u32,
     },
-}
-
-/// What opening found.
-pub(crate) struct Ros1Index {
-    pub channels: HashMap<u16, Arc<Connection>>,
-    pub counts: BTreeMap<u16, u64>,
-    pub blocks: Vec<Block>,
-    pub start: Option<u64>,
-    pub end: Option<u64>,
 }
 
 /// An open ROS 1 bag: the compiled definition of each connection, for loading.
@@ -754,7 +745,7 @@ impl Ros1File {
         size: u64,
         options: ReadOptions,
         report: &mut ReadReport,
-    ) -> (Self, Ros1Index) {
+    ) -> (Self, FileIndex) {
         let mut scan = Scan {
             file,
             path,
@@ -782,7 +773,7 @@ impl Ros1File {
             schemas: scan.schemas,
             channels: scan.channels.clone(),
         };
-        let index = Ros1Index {
+        let index = FileIndex {
             channels: scan.channels,
             counts: scan.counts,
             blocks: scan.blocks,
