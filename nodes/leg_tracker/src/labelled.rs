@@ -192,8 +192,8 @@ pub struct PerceptionEval {
     legs: LegCounts,
     positions: Positions,
     report: PerceptionReport,
-    /// Odometry the caller gives; without any, the robot is taken to stand still.
-    odom: Vec<(Time, Pose2)>,
+    /// The caller gave odometry; without any, the robot is taken to stand still.
+    has_odom: bool,
     stationary_until: Option<Time>,
     first_stamp: Option<Time>,
     previous_truth: Vec<(u64, DVec2)>,
@@ -210,7 +210,7 @@ impl PerceptionEval {
             legs: LegCounts::default(),
             positions: Positions::default(),
             report: PerceptionReport::default(),
-            odom: Vec::new(),
+            has_odom: false,
             stationary_until: None,
             first_stamp: None,
             previous_truth: Vec::new(),
@@ -228,23 +228,22 @@ impl PerceptionEval {
             child_frame_id: base,
             ..o.clone()
         };
-        self.odom.push((o.stamp, o.pose));
+        self.has_odom = true;
         self.node.on_odom(o.stamp, &reading);
     }
 
+    /// The robot's pose at `t` from the odometry the tracker holds (identity standing still).
     fn robot_pose(&self, t: Time) -> Pose2 {
-        // The newest odometry at or before `t` (labels need the pose only to metres).
-        self.odom
-            .iter()
-            .rev()
-            .find(|(s, _)| *s <= t)
-            .or(self.odom.first())
-            .map_or(Pose2::IDENTITY, |(_, p)| *p)
+        let p = &self.node.params().tracker;
+        self.node
+            .state()
+            .base_pose_at(t, p.input.max_odom_extrapolation_s)
+            .unwrap_or(Pose2::IDENTITY)
     }
 
     /// Without recorded odometry: an identity pose covering the scan's beams.
     fn stand_still(&mut self, scan: &Scan) {
-        if !self.odom.is_empty() {
+        if self.has_odom {
             return;
         }
         let base = self.node.params().base_frame.clone();

@@ -193,8 +193,14 @@ impl State {
         }
     }
 
-    pub fn has_prior_map(&self) -> bool {
-        self.prior_map.is_some()
+    /// The base's pose in odom at `t` from the odometry held (as the scans are placed).
+    pub fn base_pose_at(&self, t: Time, max_extrapolation_s: f64) -> Option<Pose2> {
+        self.odom.pose_at(t, max_extrapolation_s)
+    }
+
+    /// The frame of the prior map in use, if one is placed.
+    pub fn prior_map_frame(&self) -> Option<&str> {
+        self.prior_map.as_ref().map(|(m, _)| m.frame_id.as_str())
     }
 
     pub fn tracker(&self) -> &Tracker {

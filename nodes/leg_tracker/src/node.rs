@@ -88,9 +88,9 @@ pub struct LegTrackerNode {
     counters: Counters,
     throttle: Throttle,
     published: u64,
-    /// The prior map's frame once one was given; placed in odom through tf at every scan.
-    prior_map_frame: Option<String>,
-    prior_map: Option<swan_common::GridMap<i8>>,
+    /// A prior map given but not yet placed in odom (tf had no `odom <- map` yet); once
+    /// placed it lives in the core's state, which is moved at every scan.
+    pending_map: Option<swan_common::GridMap<i8>>,
 }
 
 impl LegTrackerNode {
@@ -103,8 +103,7 @@ impl LegTrackerNode {
             counters: Counters::default(),
             throttle: Throttle::new(p.warn_period_s),
             published: 0,
-            prior_map_frame: None,
-            prior_map: None,
+            pending_map: None,
             p,
         })
     }
@@ -150,22 +149,25 @@ impl LegTrackerNode {
     /// A prior map (the route planner's `/map`): leg-sized clusters on its occupied cells are
     /// structure, once tf places the map in odom (`tracker.static_map.prior_map_margin_m`).
     pub fn on_map(&mut self, map: swan_common::GridMap<i8>) {
-        self.prior_map_frame = Some(map.frame_id.clone());
-        self.prior_map = Some(map);
+        self.pending_map = Some(map);
         self.state.set_prior_map(None);
     }
 
     fn place_prior_map(&mut self, now: Time, stamp: Time, tf: &dyn Transforms) {
-        let Some(frame) = self.prior_map_frame.clone() else {
-            return;
+        let frame = match &self.pending_map {
+            Some(m) => m.frame_id.clone(),
+            None => match self.state.prior_map_frame() {
+                Some(f) => f.to_string(),
+                None => return,
+            },
         };
         let odom = self.p.tracker.odom_frame_id.clone();
         match tf.lookup(&odom, &frame, stamp) {
-            Ok(pose) if self.state.has_prior_map() => self.state.set_prior_map_pose(pose),
-            Ok(pose) => {
-                let map = self.prior_map.clone();
-                self.state.set_prior_map(map.map(|m| (m, pose)));
-            }
+            Ok(pose) if pose.is_finite() => match self.pending_map.take() {
+                Some(m) => self.state.set_prior_map(Some((m, pose))),
+                None => self.state.set_prior_map_pose(pose),
+            },
+            Ok(pose) => self.fault(now, "map_tf", || format!("{odom} <- {frame}: {pose:?}")),
             Err(e) => self.fault(now, "map_tf", || format!("{odom} <- {frame}: {e}")),
         }
     }
@@ -415,7 +417,7 @@ mod tests {
                 .is_some()
         );
         assert_eq!(n.counters().get("map_tf"), 1);
-        assert!(!n.state().has_prior_map());
+        assert_eq!(n.state().prior_map_frame(), None);
         tf.insert("odom", "map", t(0.0), Pose2::IDENTITY, true)
             .expect("test input");
         n.on_odom(t(0.4), &odom(t(0.4), "base_link"));
@@ -423,7 +425,7 @@ mod tests {
             n.on_scan(t(0.3), &scan(t(0.3), "laser_front"), &tf)
                 .is_some()
         );
-        assert!(n.state().has_prior_map());
+        assert_eq!(n.state().prior_map_frame(), Some("map"));
         assert_eq!(n.counters().get("map_tf"), 1);
     }
 
