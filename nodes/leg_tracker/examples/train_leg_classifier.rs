@@ -186,10 +186,10 @@ struct Real {
     negatives: Vec<(String, String, Vec<swan_common::Scan>)>,
 }
 
-const LABELLED_TOPIC: &str = "right_scan";
-const NEGATIVE_TOPICS: [&str; 3] = ["left_scan", "right_scan", "rear_scan"];
+const LABELLED_TOPIC: &str = "/right_scan";
+const NEGATIVE_TOPICS: [&str; 3] = ["/left_scan", "/right_scan", "/rear_scan"];
 /// The people-free topic held out for the false-detection figure.
-const HELD_OUT_NEGATIVE: &str = "rear_scan";
+const HELD_OUT_NEGATIVE: &str = "/rear_scan";
 
 fn load_real(dir: &Path) -> Result<Real> {
     let mut names: Vec<String> = std::fs::read_dir(dir)

@@ -27,9 +27,10 @@ fn scan_of(m: &swan_bag::Message, path: &Path) -> Result<Scan> {
 pub fn labelled_scans(path: &Path) -> Result<Vec<LabelledScan>> {
     let mut bag = BagReader::open(path).with_context(|| path.display().to_string())?;
     let (mut legs, mut scans) = (Vec::new(), Vec::new());
+    // Topics come out absolute (ROS 1 relative names are made absolute on read).
     for m in bag.messages(&Filter::all()) {
-        match m.topic().trim_start_matches('/') {
-            "leg_cluster_positions" => {
+        match m.topic() {
+            "/leg_cluster_positions" => {
                 let a: PoseArray = m.decode().with_context(|| path.display().to_string())?;
                 legs.push(
                     a.poses
@@ -38,7 +39,7 @@ pub fn labelled_scans(path: &Path) -> Result<Vec<LabelledScan>> {
                         .collect::<Vec<_>>(),
                 );
             }
-            "training_scan" => scans.push(scan_of(&m, path)?),
+            "/training_scan" => scans.push(scan_of(&m, path)?),
             _ => {}
         }
     }
@@ -52,12 +53,9 @@ pub fn labelled_scans(path: &Path) -> Result<Vec<LabelledScan>> {
 /// Every scan on `topic` of a recording, in order.
 pub fn scans(path: &Path, topic: &str) -> Result<Vec<Scan>> {
     let mut bag = BagReader::open(path).with_context(|| path.display().to_string())?;
-    let want = topic.trim_start_matches('/');
     let mut out = Vec::new();
-    for m in bag.messages(&Filter::all()) {
-        if m.topic().trim_start_matches('/') == want {
-            out.push(scan_of(&m, path)?);
-        }
+    for m in bag.messages(&Filter::all().topics([topic])) {
+        out.push(scan_of(&m, path)?);
     }
     Ok(out)
 }

@@ -186,12 +186,10 @@ pub fn labels_from_bag(path: &Path, max_leg_pair_m: f64) -> anyhow::Result<Label
     const LEGS: &str = "/leg_cluster_positions";
     const SCANS: &str = "/training_scan";
     let mut bag = BagReader::open(path).with_context(|| format!("labels {}", path.display()))?;
+    // Topics are absolute whatever the bag (ROS 1 relative names are made absolute on read).
     let topics: Vec<String> = bag.connections().iter().map(|c| c.topic.clone()).collect();
     for t in [LEGS, SCANS] {
-        if !topics
-            .iter()
-            .any(|x| x == t || x.trim_start_matches('/') == &t[1..])
-        {
+        if !topics.iter().any(|x| x == t) {
             bail!(
                 "labels {}: no topic {t} (it has {}); expected the leg_tracker labels layout",
                 path.display(),
@@ -201,24 +199,19 @@ pub fn labels_from_bag(path: &Path, max_leg_pair_m: f64) -> anyhow::Result<Label
     }
     let mut legs: Vec<Vec<DVec2>> = Vec::new();
     let mut stamps: Vec<i64> = Vec::new();
-    for m in bag.messages(&Filter::all()) {
-        match m.topic().trim_start_matches('/') {
-            t if t == &LEGS[1..] => {
-                let a: PoseArray = m.decode().with_context(|| format!("{}", path.display()))?;
-                legs.push(
-                    a.poses
-                        .iter()
-                        .map(|p| DVec2::new(p.position.x, p.position.y))
-                        .filter(|p| p.is_finite())
-                        .collect(),
-                );
-            }
-            t if t == &SCANS[1..] => {
-                let s: LaserScan = m.decode().with_context(|| format!("{}", path.display()))?;
-                let (sec, nsec) = (s.header.stamp.sec, s.header.stamp.nanosec);
-                stamps.push(i64::from(sec) * 1_000_000_000 + i64::from(nsec));
-            }
-            _ => {}
+    for m in bag.messages(&Filter::all().topics([LEGS, SCANS])) {
+        if m.topic() == LEGS {
+            let a: PoseArray = m.decode().with_context(|| format!("{}", path.display()))?;
+            legs.push(
+                a.poses
+                    .iter()
+                    .map(|p| DVec2::new(p.position.x, p.position.y))
+                    .filter(|p| p.is_finite())
+                    .collect(),
+            );
+        } else {
+            let s: LaserScan = m.decode().with_context(|| format!("{}", path.display()))?;
+            stamps.push(convert::time_from_msg(&s.header.stamp).nanos);
         }
     }
     if legs.len() != stamps.len() {
